@@ -1,0 +1,1 @@
+"""romeo_sdk backend plugin placeholder: registered so the plugin mechanism is exercised."""

@@ -1,0 +1,1 @@
+"""PyBullet backend for romeo_sdk: ROMEO, fixed-base, in front of a latched parametric door."""

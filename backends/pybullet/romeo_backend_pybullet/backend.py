@@ -1,0 +1,406 @@
+"""The PyBullet backend: ``pybullet`` or ``pybullet?gui=1`` (options: ``noise=0``,
+``physics_hz=200``, ``joint_offsets=...`` later).
+
+Robot. ROMEO from the profile's URDF (light render meshes, original collision
+meshes), fixed-base, lifted so its sole touches the floor, placed relative to
+the handle as the DoorSpec says. Commanded joints run position motors whose
+target integrates the commanded velocity every physics step (stable under
+gravity, tracks the commanded rate); every other joint holds the rest posture.
+
+Grasp rule. When the hand is commanded below ``GRASP_CLOSE`` aperture and the
+point of the handle's grip segment nearest to the profile's grasp region lies
+inside that region (a box in the tip frame) with the grip running along the
+profile's grasp axis within its angle, a fixed constraint (max force
+``GRIP_FORCE``) ties the handle to the palm, and the fingers stall at the
+aperture that encloses the grip. Opening the hand above ``GRASP_CLOSE``
+releases it. Hand links do not collide with the handle (the palm's convex hull
+would keep the grip out of the hand); they do collide with the door.
+
+Determinism. Fixed physics step, deterministic overlapping pairs, and a noise
+generator seeded from the backend seed: one seed gives the same frames and the
+same joint trajectory, bit for bit.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from romeo_sdk.errors import BackendUnavailableError, CommandError, DoorSpecError
+from romeo_sdk.geometry import inv_T, make_T, pose_to_T, rot_z
+from romeo_sdk.hardware import Backend, BackendOptions, BackendURI, Hardware
+from romeo_sdk.interfaces.camera import CameraIntrinsics, RGBDFrame
+from romeo_sdk.interfaces.clock import Clock
+from romeo_sdk.interfaces.ground_truth import GroundTruth
+from romeo_sdk.interfaces.joints import JointState
+from romeo_sdk.parts.camera import T_frame_optical, intrinsics_for
+from romeo_sdk.world.door_spec import DoorSpec
+
+from romeo_backend_pybullet.camera import apply_noise, projection_matrix, view_matrix, zbuffer_to_depth
+from romeo_backend_pybullet.door_world import DoorWorld
+from romeo_backend_pybullet.render_assets import render_urdf
+
+GRASP_CLOSE = 0.5  # aperture below which a closing hand may grasp
+GRIP_FORCE = 120.0  # N, max force of the grasp constraint
+POSITION_GAIN = 0.3
+MIN_MOTOR_FORCE = 2.0  # N m, for joints whose URDF effort is 0 (fingers)
+RENDER_NEAR_FAR = 0.05  # the render near plane; the sensor's min range clips later
+
+
+class SimClock(Clock):
+    """Integer step count times the physics step: exact, reproducible time."""
+
+    def __init__(self, hw: PyBulletHardware) -> None:
+        self._hw = hw
+
+    def now(self) -> float:
+        return self._hw.steps * self._hw.dt
+
+    def sleep(self, dt: float) -> None:
+        n = int(round(dt / self._hw.dt))
+        if dt > 0 and n == 0:
+            n = 1
+        self._hw.step(n)
+
+
+class PyBulletGroundTruth(GroundTruth):
+    def __init__(self, hw: PyBulletHardware) -> None:
+        self._hw = hw
+
+    def hinge_angle(self) -> float:
+        return self._hw.world.hinge_angle()
+
+    def handle_angle(self) -> float:
+        return self._hw.world.handle_angle()
+
+    def latched(self) -> bool:
+        return self._hw.world.latched
+
+    def T_world_base(self) -> np.ndarray:
+        return self._hw.T_world_base.copy()
+
+    def T_base_handle(self) -> np.ndarray:
+        return inv_T(self._hw.T_world_base) @ self._hw.world.T_world_handle()
+
+    def T_base_hand(self) -> np.ndarray:
+        tip = next(iter(self._hw.profile.arms.values())).tip_frame
+        return self._hw.T_base_frame(tip)
+
+    def grasped(self) -> bool:
+        return self._hw.grasp_cid is not None
+
+
+class PyBulletHardware(Hardware):
+    def __init__(self, uri: BackendURI, options: BackendOptions) -> None:
+        self.uri, self.options = uri, options
+        self.profile, self.model = options.profile, options.model
+        spec = options.world if options.world is not None else DoorSpec.random(options.seed)
+        if not isinstance(spec, DoorSpec):
+            raise DoorSpecError(f"the pybullet backend needs a DoorSpec world, got {type(spec).__name__}")
+        self.spec = spec.validate()
+        self.gui = uri.flag("gui")
+        self.noise = uri.flag("noise", True)
+        try:
+            hz = float(uri.query.get("physics_hz", 200))
+        except ValueError:
+            raise CommandError(f"physics_hz must be a number, got {uri.query['physics_hz']!r}") from None
+        if not 50 <= hz <= 2000:
+            raise CommandError(f"physics_hz {hz} outside 50-2000")
+        self.dt = 1.0 / hz
+        self.steps = 0
+        self.clock = SimClock(self)
+        self.p = None
+        self.grasp_cid: int | None = None
+        self._frame_counter = 0
+        self._gt = PyBulletGroundTruth(self)
+
+    # ----------------------------------------------------------- lifecycle
+    def connect(self) -> None:
+        try:
+            import pybullet
+            from pybullet_utils.bullet_client import BulletClient
+        except ImportError as e:  # pragma: no cover - depends on the install
+            raise BackendUnavailableError(f"pybullet is not installed ({e}); run scripts/bootstrap.sh") from e
+        self.pb = pybullet
+        p = self.p = BulletClient(connection_mode=pybullet.GUI if self.gui else pybullet.DIRECT)
+        p.setPhysicsEngineParameter(fixedTimeStep=self.dt, numSolverIterations=50,
+                                    deterministicOverlappingPairs=1)
+        p.setGravity(0, 0, -9.81)
+        if self.gui:
+            p.configureDebugVisualizer(p.COV_ENABLE_GUI, 0)
+        self.rng = np.random.default_rng(self.options.seed)
+        self.world = DoorWorld(p, self.spec)
+        self._load_robot()
+        self._render_cache: dict[str, tuple[int, RGBDFrame]] = {}
+
+    def disconnect(self) -> None:
+        if self.p is not None:
+            try:
+                self.p.disconnect()
+            finally:
+                self.p = None
+
+    # ---------------------------------------------------------------- robot
+    def _load_robot(self) -> None:
+        p = self.p
+        urdf = render_urdf(self.model.urdf_path, self.model.package_dir)
+        self.robot = p.loadURDF(str(urdf), [0, 0, 0], useFixedBase=True,
+                                flags=p.URDF_ENABLE_CACHED_GRAPHICS_SHAPES)
+        self.joint_index: dict[str, int] = {}
+        self.link_index: dict[str, int] = {self.profile.model.base_link: -1}
+        for i in range(p.getNumJoints(self.robot)):
+            info = p.getJointInfo(self.robot, i)
+            self.joint_index[info[1].decode()] = i
+            self.link_index[info[12].decode()] = i
+        for i in range(-1, p.getNumJoints(self.robot)):
+            p.changeVisualShape(self.robot, i, rgbaColor=[0.92, 0.92, 0.94, 1])
+        # rest posture on every movable joint, fingers following their driver
+        self.q_target = {n: 0.0 for n, i in self.joint_index.items()
+                         if p.getJointInfo(self.robot, i)[2] == p.JOINT_REVOLUTE}
+        for n, v in self.profile.postures.get("rest", {}).items():
+            self.q_target[n] = v
+        self.hand_state = {g.joint: self.q_target.get(g.joint, 1.0) for g in self.profile.grippers.values()}
+        self.hand_goal = dict(self.hand_state)
+        self.hand_speed = {g.joint: g.speed for g in self.profile.grippers.values()}
+        self.mimic = {g.joint: self.model.mimics_of(g.joint) for g in self.profile.grippers.values()}
+        for j, h in self.hand_state.items():
+            for m, mul, off in self.mimic[j]:
+                self.q_target[m] = mul * h + off
+        for n, q in self.q_target.items():
+            p.resetJointState(self.robot, self.joint_index[n], q)
+        self.v_cmd: dict[str, float] = {}
+        self.max_speed: dict[str, float] = {}
+        # place the base: sole on the floor, grip where the spec says
+        T_world_base = self._placement()
+        p.resetBasePositionAndOrientation(self.robot, *self._pose(T_world_base))
+        self.T_world_base = T_world_base
+        for n, i in ((n, self.joint_index[n]) for n in self.q_target):
+            eff = max(self.model.joints[n].effort, MIN_MOTOR_FORCE)
+            p.setJointMotorControl2(self.robot, i, p.POSITION_CONTROL, targetPosition=self.q_target[n],
+                                    force=eff, positionGain=POSITION_GAIN)
+        self.effort = {n: max(self.model.joints[n].effort, MIN_MOTOR_FORCE) for n in self.q_target}
+        # hand links never collide with the handle (see the grasp rule)
+        for g in self.profile.grippers.values():
+            for ln in self._links_below(g.link):
+                p.setCollisionFilterPair(self.robot, self.world.door, ln, self.world.HANDLE, 0)
+
+    def _links_below(self, link: str) -> list[int]:
+        root = self.link_index[link]
+        out = [root]
+        for i in range(self.p.getNumJoints(self.robot)):
+            parent = self.p.getJointInfo(self.robot, i)[16]
+            if parent in out:
+                out.append(i)
+        return out
+
+    def _placement(self) -> np.ndarray:
+        """T_world_base from the spec: grip ``forward`` ahead and ``lateral`` right of the
+        first arm's shoulder, the robot facing the door (-x_D) turned by ``yaw``."""
+        s = self.spec
+        arm = next(iter(self.profile.arms.values()))
+        T0 = pose_to_T(*self.p.getBasePositionAndOrientation(self.robot))
+        shoulder_b = (inv_T(T0) @ self._T_world_link(arm.joints[0]))[:3, 3]
+        sole_b = (inv_T(T0) @ self._T_world_link(self.profile.model.floor_frame))[:3, 3]
+        g0, g1 = self.world.grip_segment_world()
+        grip = (g0 + g1) / 2
+        R = rot_z(np.pi + s.robot.yaw)  # heading -x_D, then yaw
+        heading, left = R[:, 0], R[:, 1]
+        p_xy = grip - s.robot.forward * heading - (shoulder_b[1] - s.robot.lateral) * left
+        return make_T(R, [p_xy[0], p_xy[1], -sole_b[2]])
+
+    def _T_world_link(self, name: str) -> np.ndarray:
+        idx = self.link_index.get(name)
+        if idx is None:
+            # a joint name: its child link
+            idx = self.joint_index[name]
+        if idx == -1:
+            return pose_to_T(*self.p.getBasePositionAndOrientation(self.robot))
+        st = self.p.getLinkState(self.robot, idx, computeForwardKinematics=True)
+        return pose_to_T(st[4], st[5])
+
+    @staticmethod
+    def _pose(T: np.ndarray):
+        from romeo_sdk.geometry import T_to_pose
+
+        return T_to_pose(T)
+
+    # ---------------------------------------------------------------- time
+    def step(self, n: int) -> None:
+        p = self.p
+        for _ in range(n):
+            self._integrate()
+            self.world.step()
+            p.stepSimulation()
+            self.steps += 1
+        self._update_grasp()
+
+    def _integrate(self) -> None:
+        """Advance commanded position targets by one physics step."""
+        p, dt = self.p, self.dt
+        moved_idx, moved_q, moved_v, moved_f = [], [], [], []
+        for n, v in self.v_cmd.items():
+            if v == 0.0:
+                continue
+            j = self.model.joints[n]
+            q = min(max(self.q_target[n] + v * dt, j.lower), j.upper)
+            self.q_target[n] = q
+            moved_idx.append(self.joint_index[n])
+            moved_q.append(q)
+            moved_v.append(v)
+            moved_f.append(self.effort[n])
+        for j, h in self.hand_state.items():
+            goal = self.hand_goal[j]
+            if h != goal:
+                step = self.hand_speed[j] * dt
+                h = goal if abs(goal - h) <= step else h + np.sign(goal - h) * step
+                self.hand_state[j] = h
+                stall = self._stall_aperture(j)
+                he = max(h, stall) if stall is not None else h
+                for m, mul, off in [(j, 1.0, 0.0), *self.mimic[j]]:
+                    moved_idx.append(self.joint_index[m])
+                    moved_q.append(mul * he + off)
+                    moved_v.append(0.0)
+                    moved_f.append(self.effort[m])
+        if moved_idx:
+            p.setJointMotorControlArray(self.robot, moved_idx, p.POSITION_CONTROL, targetPositions=moved_q,
+                                        targetVelocities=moved_v, forces=moved_f,
+                                        positionGains=[POSITION_GAIN] * len(moved_idx))
+
+    # ---------------------------------------------------------- interfaces
+    def read_joints(self, names: Sequence[str]) -> JointState:
+        try:
+            idx = [self.joint_index[n] for n in names]
+        except KeyError as e:
+            raise CommandError(f"unknown joint {e}; the model has {len(self.joint_index)} joints") from None
+        st = self.p.getJointStates(self.robot, idx)
+        return JointState(tuple(names), np.array([s[0] for s in st]), np.array([s[1] for s in st]),
+                          self.clock.now())
+
+    def command_velocities(self, names: Sequence[str], velocities: np.ndarray) -> None:
+        for n, v in zip(names, velocities, strict=True):
+            if n not in self.joint_index:
+                raise CommandError(f"unknown joint '{n}'")
+            if float(v) == 0.0 and self.v_cmd.get(n, 0.0) != 0.0:
+                # hold where the joint is now, so stopping takes effect at once
+                q = self.p.getJointState(self.robot, self.joint_index[n])[0]
+                self.q_target[n] = q
+                self.p.setJointMotorControl2(self.robot, self.joint_index[n], self.p.POSITION_CONTROL,
+                                             targetPosition=q, targetVelocity=0.0, force=self.effort[n],
+                                             positionGain=POSITION_GAIN)
+            self.v_cmd[n] = float(v)
+
+    def command_positions(self, names: Sequence[str], targets: np.ndarray, speeds: np.ndarray) -> None:
+        p = self.p
+        for n, q, s in zip(names, targets, speeds, strict=True):
+            self.v_cmd.pop(n, None)
+            self.q_target[n] = float(q)
+            p.setJointMotorControl2(self.robot, self.joint_index[n], p.POSITION_CONTROL, targetPosition=float(q),
+                                    force=self.effort[n], maxVelocity=float(s), positionGain=POSITION_GAIN)
+
+    def command_hand(self, joint: str, fraction: float, speed: float) -> None:
+        self.hand_goal[joint] = float(fraction)
+        self.hand_speed[joint] = float(speed)
+        if fraction >= GRASP_CLOSE:
+            self._release()
+
+    def read_hand(self, joint: str) -> float:
+        return float(self.p.getJointState(self.robot, self.joint_index[joint])[0])
+
+    def hand_holding(self, joint: str) -> bool:
+        return self.grasp_cid is not None and self._grasp_joint == joint
+
+    def camera_intrinsics(self, camera: str, resolution: str) -> CameraIntrinsics:
+        return intrinsics_for(self.profile.cameras[camera], resolution)
+
+    def read_rgbd(self, camera: str, resolution: str) -> RGBDFrame:
+        key = f"{camera}/{resolution}"
+        cached = self._render_cache.get(key)
+        if cached is not None and cached[0] == self.steps:
+            return cached[1]
+        spec = self.profile.cameras[camera]
+        k = intrinsics_for(spec, resolution)
+        T_base_cam = self.T_base_frame(spec.frame) @ T_frame_optical(spec)
+        T_world_cam = self.T_world_base @ T_base_cam
+        near, far = RENDER_NEAR_FAR, k.max_range + 0.5
+        img = self.p.getCameraImage(k.width, k.height, view_matrix(T_world_cam), projection_matrix(k, near, far),
+                                    renderer=self.pb.ER_TINY_RENDERER, flags=self.pb.ER_NO_SEGMENTATION_MASK,
+                                    lightDirection=[1.0, -0.6, 2.0], shadow=0)
+        rgb = np.asarray(img[2], dtype=np.uint8).reshape(k.height, k.width, 4)[:, :, :3].copy()
+        depth = zbuffer_to_depth(np.asarray(img[3], dtype=np.float64).reshape(k.height, k.width), near, far)
+        depth = apply_noise(depth, k, spec.noise, self.rng if self.noise else None)
+        self._frame_counter += 1
+        frame = RGBDFrame(rgb, depth, self.clock.now(), self._frame_counter, k, T_base_cam)
+        self._render_cache[key] = (self.steps, frame)
+        return frame
+
+    def T_base_frame(self, frame: str) -> np.ndarray:
+        if frame not in self.link_index:
+            raise CommandError(f"unknown frame '{frame}'")
+        return inv_T(self.T_world_base) @ self._T_world_link(frame)
+
+    def ground_truth(self) -> GroundTruth:
+        return self._gt
+
+    # --------------------------------------------------------------- grasp
+    _grasp_joint: str | None = None
+
+    def _stall_aperture(self, joint: str) -> float | None:
+        """Aperture at which closing fingers meet the held grip (about its diameter's worth)."""
+        if self.grasp_cid is None or self._grasp_joint != joint:
+            return None
+        d = self.spec.handle.grip_diameter if self.spec.handle.kind == "lever" else 0.02
+        return float(np.clip(0.15 + 4.0 * d, 0.15, 0.4))
+
+    def _update_grasp(self) -> None:
+        if self.grasp_cid is not None:
+            return
+        for g in self.profile.grippers.values():
+            if self.hand_goal[g.joint] >= GRASP_CLOSE or self.read_hand(g.joint) > 0.6:
+                continue
+            if self._encloses(g):
+                self._grasp(g)
+                return
+
+    def _encloses(self, g) -> bool:
+        arm = next(a for a in self.profile.arms.values())
+        T_world_tip = self._T_world_link(arm.tip_frame)
+        T_tip_world = inv_T(T_world_tip)
+        a, b = (T_tip_world[:3, :3] @ x + T_tip_world[:3, 3] for x in self.world.grip_segment_world())
+        c = np.asarray(g.grasp_region_center)
+        half = np.asarray(g.grasp_region_half_extents)
+        ab = b - a
+        t = float(np.clip((c - a) @ ab / (ab @ ab), 0.0, 1.0))
+        closest = a + t * ab
+        if np.any(np.abs(closest - c) > half):
+            return False
+        cosang = abs(ab @ np.asarray(g.grasp_axis)) / (np.linalg.norm(ab) * np.linalg.norm(g.grasp_axis))
+        return cosang >= np.cos(np.radians(g.grasp_max_angle_deg))
+
+    def _grasp(self, g) -> None:
+        p = self.p
+        hand = self.link_index[g.link]
+        T_world_hand = self._T_world_link(g.link)
+        T_world_hl = self.world.T_world_handle_link()
+        T_hand_hl = inv_T(T_world_hand) @ T_world_hl
+        pos, orn = self._pose(T_hand_hl)
+        self.grasp_cid = p.createConstraint(self.robot, hand, self.world.door, self.world.HANDLE,
+                                            p.JOINT_FIXED, [0, 0, 0], pos, [0, 0, 0], orn, [0, 0, 0, 1])
+        p.changeConstraint(self.grasp_cid, maxForce=GRIP_FORCE)
+        self._grasp_joint = g.joint
+        # fingers stop on the grip
+        self.hand_state[g.joint] = max(self.hand_state[g.joint], self._stall_aperture(g.joint))
+
+    def _release(self) -> None:
+        if self.grasp_cid is not None:
+            self.p.removeConstraint(self.grasp_cid)
+            self.grasp_cid = None
+            self._grasp_joint = None
+
+
+class PyBulletBackend(Backend):
+    name = "pybullet"
+    description = "PyBullet simulation (headless by default; pybullet?gui=1 for a window)"
+
+    def create(self, uri: BackendURI, options: BackendOptions) -> Hardware:
+        return PyBulletHardware(uri, options)

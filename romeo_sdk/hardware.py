@@ -1,0 +1,107 @@
+"""What a backend plugin implements: joint-name addressed state and command interfaces.
+
+Backends never hand parts to apps. ``romeo_sdk.robot.Robot`` builds the parts
+(``robot.right_arm`` ...) on top of a ``Hardware`` and puts the safety layer in
+between, so no backend can bypass it (the ros2_control split between hardware
+interfaces and controllers). Commands reaching a ``Hardware`` are already
+validated and limited.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from romeo_sdk.interfaces.camera import CameraIntrinsics, RGBDFrame
+from romeo_sdk.interfaces.clock import Clock
+from romeo_sdk.interfaces.ground_truth import GroundTruth
+from romeo_sdk.interfaces.joints import JointState
+from romeo_sdk.model import KinematicModel
+from romeo_sdk.profiles.profile import RobotProfile
+
+
+@dataclass(frozen=True)
+class BackendURI:
+    """A parsed backend URI: ``pybullet?gui=1``, ``replay:run.mcap``, ``naoqi://host:port``."""
+
+    raw: str
+    scheme: str
+    target: str = ""  # path or host:port, whatever follows the scheme
+    query: dict[str, str] = field(default_factory=dict)
+
+    def flag(self, key: str, default: bool = False) -> bool:
+        v = self.query.get(key)
+        return default if v is None else v.lower() in ("1", "true", "yes", "on")
+
+
+@dataclass
+class BackendOptions:
+    """What an app asks of any backend; a backend ignores what cannot apply to it
+    (a real robot has no door spec, a replay has no seed)."""
+
+    profile: RobotProfile
+    model: KinematicModel
+    seed: int = 0
+    world: Any = None  # a DoorSpec for simulators
+    extra: dict[str, Any] = field(default_factory=dict)
+
+
+class Hardware(ABC):
+    """One connected robot, as a backend exposes it."""
+
+    clock: Clock
+
+    @abstractmethod
+    def connect(self) -> None: ...
+
+    @abstractmethod
+    def disconnect(self) -> None: ...
+
+    @abstractmethod
+    def read_joints(self, names: Sequence[str]) -> JointState: ...
+
+    @abstractmethod
+    def command_velocities(self, names: Sequence[str], velocities: np.ndarray) -> None:
+        """Hold these joint velocities until the next call (already limited by the core)."""
+
+    @abstractmethod
+    def command_positions(self, names: Sequence[str], targets: np.ndarray, speeds: np.ndarray) -> None:
+        """Move joints to targets at the given speeds (rad/s), non-blocking."""
+
+    @abstractmethod
+    def command_hand(self, joint: str, fraction: float, speed: float) -> None: ...
+
+    @abstractmethod
+    def read_hand(self, joint: str) -> float: ...
+
+    @abstractmethod
+    def hand_holding(self, joint: str) -> bool: ...
+
+    @abstractmethod
+    def camera_intrinsics(self, camera: str, resolution: str) -> CameraIntrinsics: ...
+
+    @abstractmethod
+    def read_rgbd(self, camera: str, resolution: str) -> RGBDFrame: ...
+
+    @abstractmethod
+    def T_base_frame(self, frame: str) -> np.ndarray:
+        """Pose of a model frame in the robot base frame, from measured joints."""
+
+    def ground_truth(self) -> GroundTruth | None:
+        """Simulators override this; robots and replays have none."""
+        return None
+
+
+class Backend(ABC):
+    """The factory an entry point of the ``romeo_sdk.backends`` group names."""
+
+    name: str = ""
+    description: str = ""
+    available: bool = True  # False for registered placeholders
+
+    @abstractmethod
+    def create(self, uri: BackendURI, options: BackendOptions) -> Hardware: ...

@@ -1,0 +1,42 @@
+"""Simulator-only ground truth, on its own interface.
+
+Evaluation and tests read it. Apps and perception must never need it: on a real
+robot or a replay there is none, and ``Robot.ground_truth`` is ``None``.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+
+import numpy as np
+
+
+class GroundTruth(ABC):
+    @abstractmethod
+    def hinge_angle(self) -> float:
+        """Door opening angle (rad), 0 = closed, positive = open."""
+
+    @abstractmethod
+    def handle_angle(self) -> float:
+        """Handle turn (rad), 0 = at rest, positive = towards unlatching."""
+
+    @abstractmethod
+    def latched(self) -> bool:
+        """True while the latch bolt holds the door shut."""
+
+    @abstractmethod
+    def T_base_handle(self) -> np.ndarray:
+        """Handle frame in the robot base frame: origin on the rotation axis at the door
+        face, x along the lever toward its free end, z the door normal toward the robot."""
+
+    @abstractmethod
+    def T_base_hand(self) -> np.ndarray:
+        """True hand (gripper) frame in the robot base frame."""
+
+    @abstractmethod
+    def T_world_base(self) -> np.ndarray:
+        """Robot base frame in the world frame."""
+
+    @abstractmethod
+    def grasped(self) -> bool:
+        """True while the simulator's grasp holds the handle."""

@@ -1,0 +1,1 @@
+"""Core implementations of the part interfaces, with the safety layer built in."""

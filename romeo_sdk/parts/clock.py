@@ -1,0 +1,36 @@
+"""The clock apps see: the backend's, with the safety layer ticking inside ``sleep``."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+from romeo_sdk.interfaces.clock import Clock
+
+
+class SupervisedClock(Clock):
+    """Splits every sleep into control ticks and runs the safety checks between them.
+
+    So the watchdog fires 100 ms after the last command even inside one long
+    ``sleep`` (in simulation, time only passes inside sleeps).
+    """
+
+    def __init__(self, inner: Clock, tick: float) -> None:
+        self.inner = inner
+        self.tick = tick
+        self.on_tick: list[Callable[[float], None]] = []
+
+    def now(self) -> float:
+        return self.inner.now()
+
+    def sleep(self, dt: float) -> None:
+        if dt < 0:
+            raise ValueError(f"sleep: dt must be >= 0, got {dt}")
+        end = self.inner.now() + dt
+        while True:
+            remaining = end - self.inner.now()
+            if remaining <= 1e-9:
+                break
+            self.inner.sleep(min(self.tick, remaining))
+            now = self.inner.now()
+            for check in self.on_tick:
+                check(now)

@@ -1,0 +1,177 @@
+"""Robot profiles: what a robot is, as data (``<name>.toml`` beside this file).
+
+Code that Pepper would share reads everything robot-specific from here, so a
+new robot is a new TOML file, not new code.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from romeo_sdk.errors import ProfileError
+
+PROFILE_DIR = Path(__file__).parent
+
+
+@dataclass(frozen=True)
+class ModelSpec:
+    distribution: str
+    urdf: str
+    base_link: str
+    floor_frame: str
+
+
+@dataclass(frozen=True)
+class ControlSpec:
+    tick: float
+    watchdog_timeout: float
+    position_margin: float
+    velocity_scale: float
+
+
+@dataclass(frozen=True)
+class ArmSpec:
+    name: str
+    joints: tuple[str, ...]
+    whole_body_joints: tuple[str, ...]
+    tip_frame: str
+    wrist_frame: str
+
+
+@dataclass(frozen=True)
+class GripperSpec:
+    name: str
+    joint: str
+    link: str
+    speed: float
+    grasp_region_center: tuple[float, float, float]
+    grasp_region_half_extents: tuple[float, float, float]
+    grasp_axis: tuple[float, float, float] = (0.0, 0.0, 1.0)
+    grasp_max_angle_deg: float = 45.0
+
+
+@dataclass(frozen=True)
+class HeadSpec:
+    name: str
+    joints: tuple[str, ...]
+
+
+@dataclass(frozen=True)
+class CameraSpec:
+    name: str
+    frame: str
+    optical_rpy: tuple[float, float, float]
+    width: int
+    height: int
+    hfov_deg: float
+    vfov_deg: float
+    min_range: float
+    max_range: float
+    default_resolution: str
+    resolutions: dict[str, tuple[int, int]]
+    noise: dict[str, float]
+
+    @property
+    def fx(self) -> float:
+        return self.width / (2 * math.tan(math.radians(self.hfov_deg) / 2))
+
+    @property
+    def fy(self) -> float:
+        return self.height / (2 * math.tan(math.radians(self.vfov_deg) / 2))
+
+
+@dataclass(frozen=True)
+class RobotProfile:
+    name: str
+    model: ModelSpec
+    control: ControlSpec
+    arms: dict[str, ArmSpec]
+    grippers: dict[str, GripperSpec]
+    heads: dict[str, HeadSpec]
+    cameras: dict[str, CameraSpec]
+    postures: dict[str, dict[str, float]] = field(default_factory=dict)
+    source: str = ""
+
+    def controlled_joints(self) -> tuple[str, ...]:
+        """Every joint a part commands (arms with their whole-body joints, heads, hands)."""
+        out: list[str] = []
+        for arm in self.arms.values():
+            out += [*arm.joints, *arm.whole_body_joints]
+        for head in self.heads.values():
+            out += head.joints
+        out += [g.joint for g in self.grippers.values()]
+        return tuple(dict.fromkeys(out))
+
+
+def _req(table: dict[str, Any], key: str, where: str) -> Any:
+    if key not in table:
+        raise ProfileError(f"profile {where}: missing key '{key}'")
+    return table[key]
+
+
+def parse_profile(data: dict[str, Any], source: str = "<dict>") -> RobotProfile:
+    """Build a profile from parsed TOML, with errors naming the missing key."""
+    try:
+        m = _req(data, "model", source)
+        c = _req(data, "control", source)
+        arms = {
+            n: ArmSpec(n, tuple(a["joints"]), tuple(a.get("whole_body_joints", ())),
+                       a["tip_frame"], a["wrist_frame"])
+            for n, a in data.get("arms", {}).items()
+        }
+        grippers = {
+            n: GripperSpec(n, g["joint"], g["link"], float(g.get("speed", 1.0)),
+                           tuple(g["grasp_region_center"]), tuple(g["grasp_region_half_extents"]),
+                           tuple(g.get("grasp_axis", (0.0, 0.0, 1.0))),
+                           float(g.get("grasp_max_angle_deg", 45.0)))
+            for n, g in data.get("grippers", {}).items()
+        }
+        heads = {n: HeadSpec(n, tuple(h["joints"])) for n, h in data.get("heads", {}).items()}
+        cameras = {
+            n: CameraSpec(
+                n, k["frame"], tuple(k.get("optical_rpy", (0.0, 0.0, 0.0))), int(k["width"]),
+                int(k["height"]), float(k["hfov_deg"]), float(k["vfov_deg"]),
+                float(k["min_range"]), float(k["max_range"]),
+                k.get("default_resolution", "vga"),
+                {r: (int(v[0]), int(v[1])) for r, v in k.get("resolutions", {}).items()},
+                {a: float(b) for a, b in k.get("noise", {}).items()},
+            )
+            for n, k in data.get("cameras", {}).items()
+        }
+        return RobotProfile(
+            name=_req(data, "name", source),
+            model=ModelSpec(m["distribution"], m["urdf"], m["base_link"], m["floor_frame"]),
+            control=ControlSpec(float(c["tick"]), float(c["watchdog_timeout"]),
+                                float(c["position_margin"]), float(c["velocity_scale"])),
+            arms=arms, grippers=grippers, heads=heads, cameras=cameras,
+            postures={k: {j: float(v) for j, v in p.items()}
+                      for k, p in data.get("postures", {}).items()},
+            source=source,
+        )
+    except KeyError as e:
+        raise ProfileError(f"profile {source}: missing key {e}") from None
+
+
+def available_profiles() -> list[str]:
+    return sorted(p.stem for p in PROFILE_DIR.glob("*.toml"))
+
+
+def load_profile(name_or_path: str | Path = "romeo") -> RobotProfile:
+    """Load a profile by name (``romeo``) or from a TOML file path."""
+    path = Path(name_or_path)
+    if path.suffix != ".toml":
+        path = PROFILE_DIR / f"{name_or_path}.toml"
+    if not path.is_file():
+        raise ProfileError(
+            f"no robot profile '{name_or_path}'; available: {', '.join(available_profiles())}"
+        )
+    with path.open("rb") as f:
+        try:
+            data = tomllib.load(f)
+        except tomllib.TOMLDecodeError as e:
+            raise ProfileError(f"{path}: not valid TOML ({e})") from None
+    return parse_profile(data, str(path))

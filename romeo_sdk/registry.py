@@ -1,0 +1,102 @@
+"""Backend plugins: discovered through the ``romeo_sdk.backends`` entry-point group,
+chosen by URI, imported only when chosen (so a broken or heavy backend costs
+nothing to users of another)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from importlib import metadata
+from pathlib import Path
+from typing import Any
+from urllib.parse import parse_qsl
+
+from romeo_sdk.errors import BackendNotFoundError, BackendUnavailableError
+from romeo_sdk.hardware import Backend, BackendOptions, BackendURI
+from romeo_sdk.model import KinematicModel
+from romeo_sdk.profiles.profile import RobotProfile, load_profile
+
+ENTRY_POINT_GROUP = "romeo_sdk.backends"
+
+
+def parse_uri(uri: str) -> BackendURI:
+    """``pybullet``, ``pybullet?gui=1``, ``replay:run.mcap?speed=2``, ``naoqi://127.0.0.1:9559``."""
+    if not isinstance(uri, str) or not uri.strip():
+        raise BackendNotFoundError(f"empty backend URI; installed: {_installed_text()}")
+    raw = uri.strip()
+    head, _, query = raw.partition("?")
+    if "://" in head:
+        scheme, _, target = head.partition("://")
+    elif ":" in head:
+        scheme, _, target = head.partition(":")
+    else:
+        scheme, target = head, ""
+    return BackendURI(raw, scheme.lower(), target, dict(parse_qsl(query, keep_blank_values=True)))
+
+
+@dataclass(frozen=True)
+class BackendInfo:
+    name: str
+    value: str  # "module:attr"
+    distribution: str
+
+
+def installed_backends() -> dict[str, BackendInfo]:
+    out: dict[str, BackendInfo] = {}
+    for ep in metadata.entry_points(group=ENTRY_POINT_GROUP):
+        dist = ep.dist.name if ep.dist is not None else "?"
+        out[ep.name] = BackendInfo(ep.name, ep.value, dist)
+    return dict(sorted(out.items()))
+
+
+def _installed_text() -> str:
+    names = list(installed_backends())
+    return ", ".join(names) if names else "none (install romeo-backend-pybullet)"
+
+
+def load_backend(name: str) -> Backend:
+    for ep in metadata.entry_points(group=ENTRY_POINT_GROUP):
+        if ep.name == name:
+            try:
+                cls = ep.load()
+            except ImportError as e:
+                raise BackendUnavailableError(
+                    f"backend '{name}' is installed but cannot be imported ({e}); "
+                    f"reinstall its dependencies (scripts/bootstrap.sh)"
+                ) from e
+            backend = cls()
+            if not isinstance(backend, Backend):
+                raise BackendUnavailableError(f"entry point '{name}' ({ep.value}) is not a Backend")
+            return backend
+    raise BackendNotFoundError(f"unknown backend '{name}'; installed backends: {_installed_text()}")
+
+
+def open_robot(
+    uri: str,
+    profile: str | Path | RobotProfile = "romeo",
+    *,
+    world: Any = None,
+    seed: int = 0,
+    **extra: Any,
+) -> Any:
+    """Create a ``Robot`` for ``uri`` (not yet connected: use it in a ``with`` block)."""
+    from romeo_sdk.robot import Robot
+
+    parsed = parse_uri(uri)
+    backend = load_backend(parsed.scheme)
+    if not backend.available:
+        raise BackendUnavailableError(
+            f"backend '{parsed.scheme}' is registered but not implemented yet "
+            f"({backend.description}); available now: "
+            f"{', '.join(n for n in installed_backends() if _is_available(n)) or 'none'}"
+        )
+    prof = profile if isinstance(profile, RobotProfile) else load_profile(profile)
+    options = BackendOptions(profile=prof, model=KinematicModel(prof), seed=seed, world=world,
+                             extra=extra)
+    return Robot(backend.create(parsed, options), parsed, options)
+
+
+def _is_available(name: str) -> bool:
+    try:
+        return load_backend(name).available
+    except Exception:
+        return False

@@ -1,0 +1,240 @@
+"""DoorSpec: a latched door, its handle and where the robot stands, as plain data.
+
+Frames. The door frame D has its origin on the hinge axis at floor level, on
+the door face that looks at the robot; x_D is the door normal toward the
+robot, z_D is up, y_D = z_D x x_D (the robot's right when it faces the door).
+The panel spans y_D in [0, w] for a hinge on the robot's left, [-w, 0] for a
+hinge on its right. The handle's rotation axis is the door normal, at
+``inset`` from the free edge; its lever points from the axis toward the hinge.
+Positive hinge angle always means "more open", positive handle angle "toward
+unlatching".
+
+Every spec round-trips through JSON, so any failing episode is reproducible
+with ``--door spec.json``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import asdict, dataclass, field, fields
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+
+from romeo_sdk.errors import DoorSpecError
+
+DEG = math.pi / 180
+
+
+@dataclass
+class LatchSpec:
+    unlock_angle: float = 35 * DEG  # handle turn (rad) that frees the door: 25-45 deg
+    handle_max_angle: float = 60 * DEG  # mechanical stop of the handle (rad)
+    spring_stiffness: float = 0.8  # N m / rad, handle return spring
+    spring_preload: float = 0.25  # N m holding the handle against its rest stop
+    holding_torque: float = 300.0  # N m the engaged bolt resists
+
+
+@dataclass
+class HandleSpec:
+    kind: Literal["lever", "mesh"] = "lever"
+    height: float = 1.0  # m, rotation axis above the floor
+    inset: float = 0.07  # m, rotation axis from the door's free edge
+    turn: Literal["down", "up"] = "down"  # how the lever's free end moves to unlatch
+    # procedural lever
+    lever_length: float = 0.12  # m, rotation axis to the free end: 0.09-0.15
+    grip_diameter: float = 0.02  # m: 0.015-0.025
+    standoff: float = 0.06  # m, door face to grip axis: 0.03-0.10
+    rose_diameter: float = 0.055
+    # mesh handle: STL parts that turn as one body
+    mesh_dir: str = ""
+    mesh_files: list[str] = field(default_factory=list)
+    mesh_scale: float = 0.001  # file units to metres (DoorGym handles are in mm)
+    mesh_axis: list[float] = field(default_factory=lambda: [0.0, 0.0, 1.0])  # mesh coords
+    mesh_lever_dir: list[float] = field(default_factory=lambda: [-1.0, 0.0, 0.0])
+    mass: float = 0.3  # kg
+
+    def mesh_paths(self) -> list[Path]:
+        base = Path(self.mesh_dir)
+        files = self.mesh_files or sorted(p.name for p in base.glob("*.stl"))
+        return [base / f for f in files]
+
+
+@dataclass
+class RobotPlacement:
+    """Robot base (on the floor, under the pelvis) relative to the handle.
+
+    ``forward`` is the distance from the robot along its heading to the grip at
+    rest, ``lateral`` the grip's offset to the robot's right of the right
+    shoulder line, ``yaw`` the robot's heading relative to facing the door.
+    """
+
+    forward: float = 0.38
+    lateral: float = 0.0
+    yaw: float = 0.0
+
+
+@dataclass
+class DoorSpec:
+    width: float = 0.85  # m: 0.7-1.0
+    height: float = 2.0
+    thickness: float = 0.04
+    hinge_side: Literal["left", "right"] = "left"  # as the robot sees it
+    opening: Literal["pull", "push"] = "pull"  # pull = toward the robot
+    hinge_damping: float = 0.5  # N m s / rad
+    hinge_friction: float = 0.3  # N m
+    max_open: float = 100 * DEG
+    mass: float = 8.0
+    latch: LatchSpec = field(default_factory=LatchSpec)
+    handle: HandleSpec = field(default_factory=HandleSpec)
+    robot: RobotPlacement = field(default_factory=RobotPlacement)
+    wall_thickness: float = 0.12
+    frame_width: float = 0.06
+    seed: int | None = None  # the seed it was sampled from, if any
+
+    # ------------------------------------------------------------------ checks
+    def validate(self) -> DoorSpec:
+        h = self.handle
+        checks = [
+            (0.5 <= self.width <= 1.3, f"width {self.width} m outside 0.5-1.3"),
+            (0.01 <= self.thickness <= 0.1, f"thickness {self.thickness} m outside 0.01-0.1"),
+            (self.hinge_side in ("left", "right"), f"hinge_side must be left|right, not {self.hinge_side!r}"),
+            (self.opening in ("pull", "push"), f"opening must be pull|push, not {self.opening!r}"),
+            (h.kind in ("lever", "mesh"), f"handle.kind must be lever|mesh, not {h.kind!r}"),
+            (h.turn in ("down", "up"), f"handle.turn must be down|up, not {h.turn!r}"),
+            (0.3 <= h.height <= 1.8, f"handle.height {h.height} m outside 0.3-1.8"),
+            (0.03 <= h.inset < self.width / 2, f"handle.inset {h.inset} m outside 0.03-width/2"),
+            (0.05 <= h.lever_length <= 0.25, f"handle.lever_length {h.lever_length} outside 0.05-0.25"),
+            (0.008 <= h.grip_diameter <= 0.05, f"handle.grip_diameter {h.grip_diameter} outside 0.008-0.05"),
+            (0.015 <= h.standoff <= 0.15, f"handle.standoff {h.standoff} outside 0.015-0.15"),
+            (0 < self.latch.unlock_angle < self.latch.handle_max_angle <= math.pi / 2,
+             "latch: need 0 < unlock_angle < handle_max_angle <= pi/2"),
+            (self.hinge_damping >= 0 and self.hinge_friction >= 0, "hinge damping/friction must be >= 0"),
+            (0.1 <= self.robot.forward <= 1.5, f"robot.forward {self.robot.forward} outside 0.1-1.5"),
+            (abs(self.robot.yaw) <= math.pi / 2, "robot.yaw must be within +-pi/2"),
+        ]
+        if h.kind == "mesh":
+            paths = h.mesh_paths()
+            checks.append((bool(h.mesh_dir) and bool(paths), f"mesh handle: no STL files in '{h.mesh_dir}'"))
+            missing = [str(p) for p in paths if not p.is_file()]
+            checks.append((not missing, f"mesh handle: missing files {missing}"))
+        for ok, msg in checks:
+            if not ok:
+                raise DoorSpecError(f"invalid DoorSpec: {msg}")
+        return self
+
+    # --------------------------------------------------------------- geometry
+    @property
+    def hinge_sign(self) -> int:
+        """+1 when the panel spans +y_D (hinge on the robot's left), else -1."""
+        return 1 if self.hinge_side == "left" else -1
+
+    def handle_axis_point_D(self) -> np.ndarray:
+        """The handle's rotation axis at the door face, in the door frame D (closed door)."""
+        return np.array([0.0, self.hinge_sign * (self.width - self.handle.inset), self.handle.height])
+
+    # ------------------------------------------------------------- random
+    @classmethod
+    def random(
+        cls, seed: int, mesh_handle_dirs: list[str | Path] | None = None, mesh_share: float = 0.3
+    ) -> DoorSpec:
+        """A door ROMEO can reach, from a documented range.
+
+        width U(0.70, 1.00); thickness U(0.035, 0.045); hinge left or right;
+        pull-opening; hinge damping U(0.2, 1.0) N m s/rad and friction
+        U(0.1, 0.5) N m; unlock angle U(25, 45) deg; handle height U(0.92,
+        1.02) m, inset U(0.06, 0.08) m, lever U(0.09, 0.15) m, grip diameter
+        U(0.015, 0.025) m, stand-off U(0.03, 0.10) m, turning down. With
+        ``mesh_handle_dirs``, a share ``mesh_share`` of doors gets one of those
+        meshes instead of a procedural lever. The robot stands with the grip
+        U(0.33, 0.40) m ahead, U(-0.04, 0.04) m right of its right shoulder
+        line, heading U(-8, 8) deg off the door normal.
+        """
+        rng = np.random.default_rng(seed)
+        u = lambda a, b: float(rng.uniform(a, b))  # noqa: E731
+        spec = cls(
+            width=u(0.70, 1.00), thickness=u(0.035, 0.045),
+            hinge_side="left" if rng.random() < 0.5 else "right", opening="pull",
+            hinge_damping=u(0.2, 1.0), hinge_friction=u(0.1, 0.5),
+            latch=LatchSpec(unlock_angle=u(25, 45) * DEG),
+            handle=HandleSpec(height=u(0.92, 1.02), inset=u(0.06, 0.08), lever_length=u(0.09, 0.15),
+                              grip_diameter=u(0.015, 0.025), standoff=u(0.03, 0.10)),
+            robot=RobotPlacement(forward=u(0.33, 0.40), lateral=u(-0.04, 0.04), yaw=u(-8, 8) * DEG),
+            seed=seed,
+        )
+        use_mesh = rng.random() < mesh_share
+        pick = int(rng.integers(0, 1 << 30))
+        if mesh_handle_dirs and use_mesh:
+            d = sorted(str(p) for p in mesh_handle_dirs)[pick % len(mesh_handle_dirs)]
+            spec.handle.kind = "mesh"
+            spec.handle.mesh_dir = d
+        return spec.validate()
+
+    # ------------------------------------------------------------------ JSON
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+    def to_json(self, indent: int | None = 2) -> str:
+        return json.dumps(self.to_dict(), indent=indent, sort_keys=True)
+
+    def save(self, path: str | Path) -> None:
+        Path(path).write_text(self.to_json() + "\n")
+
+    @classmethod
+    def from_dict(cls, data: Any) -> DoorSpec:
+        if not isinstance(data, dict):
+            raise DoorSpecError(f"a DoorSpec must be a JSON object, got {type(data).__name__}")
+        sub = {"latch": LatchSpec, "handle": HandleSpec, "robot": RobotPlacement}
+        kwargs: dict[str, Any] = {}
+        known = {f.name for f in fields(cls)}
+        unknown = sorted(set(data) - known)
+        if unknown:
+            raise DoorSpecError(f"DoorSpec: unknown key(s) {unknown}; known: {sorted(known)}")
+        for k, v in data.items():
+            if k in sub:
+                if not isinstance(v, dict):
+                    raise DoorSpecError(f"DoorSpec.{k} must be an object, got {v!r}")
+                sub_known = {f.name for f in fields(sub[k])}
+                bad = sorted(set(v) - sub_known)
+                if bad:
+                    raise DoorSpecError(f"DoorSpec.{k}: unknown key(s) {bad}; known: {sorted(sub_known)}")
+                try:
+                    kwargs[k] = sub[k](**v)
+                except TypeError as e:
+                    raise DoorSpecError(f"DoorSpec.{k}: {e}") from None
+            else:
+                kwargs[k] = v
+        spec = cls(**kwargs)
+        _check_types(spec)
+        return spec.validate()
+
+    @classmethod
+    def from_json(cls, text: str) -> DoorSpec:
+        try:
+            data = json.loads(text)
+        except json.JSONDecodeError as e:
+            raise DoorSpecError(f"DoorSpec JSON is malformed: {e.msg} at line {e.lineno} col {e.colno}") from None
+        return cls.from_dict(data)
+
+    @classmethod
+    def load(cls, path: str | Path) -> DoorSpec:
+        p = Path(path)
+        if not p.is_file():
+            raise DoorSpecError(f"DoorSpec file not found: {p}")
+        try:
+            return cls.from_json(p.read_text())
+        except DoorSpecError as e:
+            raise DoorSpecError(f"{p}: {e}") from None
+
+
+def _check_types(spec: DoorSpec) -> None:
+    """Numbers must be numbers (JSON may carry strings or nulls where floats belong)."""
+    for obj, prefix in ((spec, ""), (spec.latch, "latch."), (spec.handle, "handle."), (spec.robot, "robot.")):
+        for f in fields(obj):
+            v = getattr(obj, f.name)
+            if f.type in ("float", float):
+                if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+                    raise DoorSpecError(f"DoorSpec.{prefix}{f.name} must be a finite number, got {v!r}")
+                setattr(obj, f.name, float(v))

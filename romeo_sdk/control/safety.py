@@ -53,16 +53,23 @@ def _as_float(v: object, what: str, joint: str) -> float:
         raise CommandError(f"{what}: value for {joint} is not a number: {v!r}") from None
 
 
+APPROACH_TICKS = 3.0
+
+
 def limit_velocity(
     v: np.ndarray, q: np.ndarray, limits: JointLimits, dt: float
 ) -> np.ndarray:
-    """Clamp to the velocity limits, then keep ``q + v*dt`` inside the position limits.
+    """Clamp to the velocity limits, then slow down near the position limits.
 
-    A joint already outside its (margined) range may only move back inside.
+    Toward a limit the speed is at most ``distance / (APPROACH_TICKS * dt)``: the
+    joint closes in exponentially, so it arrives slowly and a real motor's lag
+    cannot carry it past. A joint already outside its (margined) range may only
+    move back inside.
     """
     v = np.clip(v, -limits.velocity, limits.velocity)
-    v_max_up = np.maximum((limits.upper - q) / dt, 0.0)
-    v_max_down = np.minimum((limits.lower - q) / dt, 0.0)
+    horizon = APPROACH_TICKS * dt
+    v_max_up = np.maximum((limits.upper - q) / horizon, 0.0)
+    v_max_down = np.minimum((limits.lower - q) / horizon, 0.0)
     return np.clip(v, v_max_down, v_max_up)
 
 

@@ -40,3 +40,7 @@ class GroundTruth(ABC):
     @abstractmethod
     def grasped(self) -> bool:
         """True while the simulator's grasp holds the handle."""
+
+    @abstractmethod
+    def overview_image(self, width: int = 800, height: int = 600) -> np.ndarray:
+        """A third-person RGB view (uint8 HxWx3) of robot and door, for people to look at."""

@@ -23,6 +23,7 @@ class ModelSpec:
     urdf: str
     base_link: str
     floor_frame: str
+    sim_no_collision: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -96,6 +97,13 @@ class RobotProfile:
     postures: dict[str, dict[str, float]] = field(default_factory=dict)
     source: str = ""
 
+    def posture(self, name: str, joints: tuple[str, ...]) -> dict[str, float]:
+        """The named posture's values for ``joints`` (joints it does not set are left out)."""
+        if name not in self.postures:
+            raise ProfileError(f"profile '{self.name}' has no posture '{name}'; "
+                               f"it has {', '.join(self.postures)}")
+        return {j: v for j, v in self.postures[name].items() if j in joints}
+
     def controlled_joints(self) -> tuple[str, ...]:
         """Every joint a part commands (arms with their whole-body joints, heads, hands)."""
         out: list[str] = []
@@ -144,7 +152,8 @@ def parse_profile(data: dict[str, Any], source: str = "<dict>") -> RobotProfile:
         }
         return RobotProfile(
             name=_req(data, "name", source),
-            model=ModelSpec(m["distribution"], m["urdf"], m["base_link"], m["floor_frame"]),
+            model=ModelSpec(m["distribution"], m["urdf"], m["base_link"], m["floor_frame"],
+                            tuple(m.get("sim_no_collision", ()))),
             control=ControlSpec(float(c["tick"]), float(c["watchdog_timeout"]),
                                 float(c["position_margin"]), float(c["velocity_scale"])),
             arms=arms, grippers=grippers, heads=heads, cameras=cameras,

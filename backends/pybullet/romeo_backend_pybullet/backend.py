@@ -3,9 +3,10 @@
 
 Robot. ROMEO from the profile's URDF (light render meshes, original collision
 meshes), fixed-base, lifted so its sole touches the floor, placed relative to
-the handle as the DoorSpec says. Commanded joints run position motors whose
-target integrates the commanded velocity every physics step (stable under
-gravity, tracks the commanded rate); every other joint holds the rest posture.
+the handle as the DoorSpec says. A joint commanded to move runs a velocity
+motor (it tracks the rate and never sprints past it); a joint commanded to 0
+switches to a position motor holding where it stopped (no drift under
+gravity); every other joint holds the rest posture.
 
 Grasp rule. When the hand is commanded below ``GRASP_CLOSE`` aperture and the
 point of the handle's grip segment nearest to the profile's grasp region lies
@@ -27,6 +28,14 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from romeo_backend_pybullet.camera import (
+    apply_noise,
+    projection_matrix,
+    view_matrix,
+    zbuffer_to_depth,
+)
+from romeo_backend_pybullet.door_world import DoorWorld
+from romeo_backend_pybullet.render_assets import render_urdf
 from romeo_sdk.errors import BackendUnavailableError, CommandError, DoorSpecError
 from romeo_sdk.geometry import inv_T, make_T, pose_to_T, rot_z
 from romeo_sdk.hardware import Backend, BackendOptions, BackendURI, Hardware
@@ -36,10 +45,6 @@ from romeo_sdk.interfaces.ground_truth import GroundTruth
 from romeo_sdk.interfaces.joints import JointState
 from romeo_sdk.parts.camera import T_frame_optical, intrinsics_for
 from romeo_sdk.world.door_spec import DoorSpec
-
-from romeo_backend_pybullet.camera import apply_noise, projection_matrix, view_matrix, zbuffer_to_depth
-from romeo_backend_pybullet.door_world import DoorWorld
-from romeo_backend_pybullet.render_assets import render_urdf
 
 GRASP_CLOSE = 0.5  # aperture below which a closing hand may grasp
 GRIP_FORCE = 120.0  # N, max force of the grasp constraint
@@ -58,7 +63,7 @@ class SimClock(Clock):
         return self._hw.steps * self._hw.dt
 
     def sleep(self, dt: float) -> None:
-        n = int(round(dt / self._hw.dt))
+        n = round(dt / self._hw.dt)
         if dt > 0 and n == 0:
             n = 1
         self._hw.step(n)
@@ -89,6 +94,9 @@ class PyBulletGroundTruth(GroundTruth):
 
     def grasped(self) -> bool:
         return self._hw.grasp_cid is not None
+
+    def overview_image(self, width: int = 800, height: int = 600) -> np.ndarray:
+        return self._hw.render_overview(width, height)
 
 
 class PyBulletHardware(Hardware):
@@ -124,7 +132,9 @@ class PyBulletHardware(Hardware):
             raise BackendUnavailableError(f"pybullet is not installed ({e}); run scripts/bootstrap.sh") from e
         self.pb = pybullet
         p = self.p = BulletClient(connection_mode=pybullet.GUI if self.gui else pybullet.DIRECT)
-        p.setPhysicsEngineParameter(fixedTimeStep=self.dt, numSolverIterations=50,
+        # 10 solver iterations: half the step cost of PyBullet's default 50, and
+        # the position motors still track (the contract suite checks it)
+        p.setPhysicsEngineParameter(fixedTimeStep=self.dt, numSolverIterations=10,
                                     deterministicOverlappingPairs=1)
         p.setGravity(0, 0, -9.81)
         if self.gui:
@@ -180,6 +190,20 @@ class PyBulletHardware(Hardware):
             p.setJointMotorControl2(self.robot, i, p.POSITION_CONTROL, targetPosition=self.q_target[n],
                                     force=eff, positionGain=POSITION_GAIN)
         self.effort = {n: max(self.model.joints[n].effort, MIN_MOTOR_FORCE) for n in self.q_target}
+        # massless moving links (ROMEO's phalanges) cannot be driven by a motor: give them
+        # 10 g, which leaves the arm's dynamics alone
+        for n in self.q_target:
+            i = self.joint_index[n]
+            if p.getDynamicsInfo(self.robot, i)[0] <= 0:
+                p.changeDynamics(self.robot, i, mass=0.01, localInertiaDiagonal=[1e-6] * 3)
+        # the URDF gives the hand and finger joints a velocity limit of 0, which PyBullet
+        # would obey literally; their speed is set by the hand's travel rate instead
+        for n in self.q_target:
+            if self.model.joints[n].velocity <= 0:
+                p.changeDynamics(self.robot, self.joint_index[n], maxJointVelocity=10.0)
+        for root in self.profile.model.sim_no_collision:
+            for ln in self._links_below(root):
+                p.setCollisionFilterGroupMask(self.robot, ln, 0, 0)
         # hand links never collide with the handle (see the grasp rule)
         for g in self.profile.grippers.values():
             for ln in self._links_below(g.link):
@@ -207,7 +231,7 @@ class PyBulletHardware(Hardware):
         R = rot_z(np.pi + s.robot.yaw)  # heading -x_D, then yaw
         heading, left = R[:, 0], R[:, 1]
         p_xy = grip - s.robot.forward * heading - (shoulder_b[1] - s.robot.lateral) * left
-        return make_T(R, [p_xy[0], p_xy[1], -sole_b[2]])
+        return make_T(R, [p_xy[0], p_xy[1], -sole_b[2] + 0.001])
 
     def _T_world_link(self, name: str) -> np.ndarray:
         idx = self.link_index.get(name)
@@ -236,19 +260,9 @@ class PyBulletHardware(Hardware):
         self._update_grasp()
 
     def _integrate(self) -> None:
-        """Advance commanded position targets by one physics step."""
+        """Advance the hands toward their goals by one physics step (fingers follow RHand)."""
         p, dt = self.p, self.dt
         moved_idx, moved_q, moved_v, moved_f = [], [], [], []
-        for n, v in self.v_cmd.items():
-            if v == 0.0:
-                continue
-            j = self.model.joints[n]
-            q = min(max(self.q_target[n] + v * dt, j.lower), j.upper)
-            self.q_target[n] = q
-            moved_idx.append(self.joint_index[n])
-            moved_q.append(q)
-            moved_v.append(v)
-            moved_f.append(self.effort[n])
         for j, h in self.hand_state.items():
             goal = self.hand_goal[j]
             if h != goal:
@@ -288,6 +302,11 @@ class PyBulletHardware(Hardware):
                 self.p.setJointMotorControl2(self.robot, self.joint_index[n], self.p.POSITION_CONTROL,
                                              targetPosition=q, targetVelocity=0.0, force=self.effort[n],
                                              positionGain=POSITION_GAIN)
+            elif float(v) != 0.0:
+                # a moving joint runs a velocity motor: it tracks the rate exactly and
+                # never exceeds it to catch up (a position motor would)
+                self.p.setJointMotorControl2(self.robot, self.joint_index[n], self.p.VELOCITY_CONTROL,
+                                             targetVelocity=float(v), force=self.effort[n])
             self.v_cmd[n] = float(v)
 
     def command_positions(self, names: Sequence[str], targets: np.ndarray, speeds: np.ndarray) -> None:
@@ -333,6 +352,35 @@ class PyBulletHardware(Hardware):
         frame = RGBDFrame(rgb, depth, self.clock.now(), self._frame_counter, k, T_base_cam)
         self._render_cache[key] = (self.steps, frame)
         return frame
+
+    def render_empty_ms(self, resolution: str) -> float:
+        """Benchmark baseline: one render with nothing in view (TinyRenderer's fixed cost)."""
+        import time
+
+        spec = next(iter(self.profile.cameras.values()))
+        k = intrinsics_for(spec, resolution)
+        T = make_T(p=[0.0, 0.0, 50.0])  # far above everything, looking up at the sky
+        t0 = time.perf_counter()
+        self.p.getCameraImage(k.width, k.height, view_matrix(T), projection_matrix(k, 0.05, 2.5),
+                              renderer=self.pb.ER_TINY_RENDERER, flags=self.pb.ER_NO_SEGMENTATION_MASK)
+        return 1000 * (time.perf_counter() - t0)
+
+    def render_overview(self, width: int, height: int) -> np.ndarray:
+        """From behind the robot's right shoulder, above, looking at the handle."""
+        p = self.p
+        g0, g1 = self.world.grip_segment_world()
+        target = (g0 + g1) / 2
+        base = self.T_world_base[:3, 3]
+        back = base - target
+        back[2] = 0
+        back /= np.linalg.norm(back)
+        side = np.cross([0, 0, 1.0], back)
+        eye = target + 1.6 * back - 0.9 * side * self.spec.hinge_sign + np.array([0, 0, 0.9])
+        view = p.computeViewMatrix(eye.tolist(), target.tolist(), [0, 0, 1])
+        proj = p.computeProjectionMatrixFOV(55, width / height, 0.05, 10)
+        img = p.getCameraImage(width, height, view, proj, renderer=self.pb.ER_TINY_RENDERER,
+                               flags=self.pb.ER_NO_SEGMENTATION_MASK, lightDirection=[1.0, -0.6, 2.0])
+        return np.asarray(img[2], dtype=np.uint8).reshape(height, width, 4)[:, :, :3].copy()
 
     def T_base_frame(self, frame: str) -> np.ndarray:
         if frame not in self.link_index:

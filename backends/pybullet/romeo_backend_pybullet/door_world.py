@@ -40,10 +40,52 @@ class HandleGeometry:
     R_link_handle: np.ndarray  # handle frame in the handle link frame
 
 
-def _box(p, half, pos, rgba, collide=True):
-    col = p.createCollisionShape(p.GEOM_BOX, halfExtents=half) if collide else -1
-    vis = p.createVisualShape(p.GEOM_BOX, halfExtents=half, rgbaColor=rgba)
+def _box(p, half, pos, rgba, faces=("+x",)):
+    """A static box: full collision box, but only the listed faces are drawn.
+
+    TinyRenderer's cost grows with each triangle's screen footprint, and the
+    robot never sees the back of a wall, so drawing only the faces that can
+    face it cut a QVGA frame from ~25 ms to a few ms.
+    """
+    col = p.createCollisionShape(p.GEOM_BOX, halfExtents=half)
+    vis = p.createVisualShape(p.GEOM_MESH, rgbaColor=rgba, **_faces_mesh(half, faces))
     return p.createMultiBody(0, col, vis, pos)
+
+
+def _faces_mesh(half, faces, offset=(0.0, 0.0, 0.0), cell: float = 0.5) -> dict:
+    """Vertices, indices and normals of some faces of a box centred at ``offset``.
+
+    Faces are split into cells of about ``cell`` metres: TinyRenderer scans each
+    triangle's bounding box, so a wall-sized triangle costs a whole-screen scan.
+    """
+    verts, idx, normals = [], [], []
+    hx, hy, hz = half
+    o = np.asarray(offset, float)
+    for f in faces:
+        axis = "xyz".index(f[1])
+        sign = 1.0 if f[0] == "+" else -1.0
+        n = np.zeros(3)
+        n[axis] = sign
+        u = np.zeros(3)
+        v = np.zeros(3)
+        a1, a2 = [a for a in range(3) if a != axis]
+        u[a1], v[a2] = (hx, hy, hz)[a1], (hx, hy, hz)[a2]
+        if np.dot(np.cross(u, v), n) < 0:
+            u, v = v, u
+        c = o + n * (hx, hy, hz)[axis]
+        nu = max(1, int(np.ceil(2 * np.linalg.norm(u) / cell)))
+        nv = max(1, int(np.ceil(2 * np.linalg.norm(v) / cell)))
+        base = len(verts)
+        for j in range(nv + 1):
+            for i in range(nu + 1):
+                verts.append(c + u * (2 * i / nu - 1) + v * (2 * j / nv - 1))
+                normals.append(n)
+        for j in range(nv):
+            for i in range(nu):
+                a = base + j * (nu + 1) + i
+                idx += [a, a + 1, a + nu + 2, a, a + nu + 2, a + nu + 1]
+    return {"vertices": [list(map(float, x)) for x in verts], "indices": idx,
+            "normals": [list(map(float, x)) for x in normals]}
 
 
 def _R_x_to(v: np.ndarray) -> np.ndarray:
@@ -65,7 +107,7 @@ class DoorWorld:
         t, w, H = s.thickness, s.width, s.height
         gap = 0.004
         # floor
-        self.floor = _box(p, [4, 4, 0.05], [0, 0, -0.05], FLOOR)
+        self.floor = _box(p, [4, 4, 0.05], [0, 0, -0.05], FLOOR, faces=("+z",))
         # wall with an opening of y in [y0, y1] (D frame), behind the door face x=0
         y0, y1 = sorted([0.0, e * w])
         y0, y1 = y0 - gap, y1 + gap
@@ -75,14 +117,15 @@ class DoorWorld:
         self.walls = [
             _box(p, [wt / 2, span / 2, 1.3], [wx, y0 - span / 2, 1.3], WALL),
             _box(p, [wt / 2, span / 2, 1.3], [wx, y1 + span / 2, 1.3], WALL),
-            _box(p, [wt / 2, (y1 - y0) / 2, (2.6 - H) / 2 + 0.01], [wx, (y0 + y1) / 2, (2.6 + H) / 2], WALL),
+            _box(p, [wt / 2, (y1 - y0) / 2, (2.6 - H) / 2], [wx, (y0 + y1) / 2, (2.6 + H) / 2], WALL),
         ]
         # casing: protrudes 1.5 cm from the wall around the opening
         fw, fd = s.frame_width, 0.015
         self.walls += [
-            _box(p, [fd / 2, fw / 2, H / 2], [fd / 2, y0 - fw / 2, H / 2], FRAME),
-            _box(p, [fd / 2, fw / 2, H / 2], [fd / 2, y1 + fw / 2, H / 2], FRAME),
-            _box(p, [fd / 2, (y1 - y0) / 2 + fw, fw / 2], [fd / 2, (y0 + y1) / 2, H + fw / 2], FRAME),
+            _box(p, [fd / 2, fw / 2, H / 2], [fd / 2, y0 - fw / 2, H / 2], FRAME, ("+x", "+y")),
+            _box(p, [fd / 2, fw / 2, H / 2], [fd / 2, y1 + fw / 2, H / 2], FRAME, ("+x", "-y")),
+            _box(p, [fd / 2, (y1 - y0) / 2 + fw, fw / 2], [fd / 2, (y0 + y1) / 2, H + fw / 2], FRAME,
+                 ("+x", "-z")),
         ]
         # door multibody
         hinge_x = 0.0 if s.opening == "pull" else -t
@@ -90,8 +133,9 @@ class DoorWorld:
         panel_half = [t / 2, w / 2 - gap, (H - 0.01) / 2]
         panel_pos = [-t / 2 - hinge_x, e * w / 2, 0.005 + panel_half[2]]
         panel_col = p.createCollisionShape(p.GEOM_BOX, halfExtents=panel_half, collisionFramePosition=panel_pos)
-        panel_vis = p.createVisualShape(p.GEOM_BOX, halfExtents=panel_half, rgbaColor=WOOD,
-                                        visualFramePosition=panel_pos)
+        # the back face is hidden from the robot side; edges show once the door swings
+        panel_vis = p.createVisualShape(p.GEOM_MESH, rgbaColor=WOOD, **_faces_mesh(
+            panel_half, ("+x", "+y", "-y", "+z", "-z"), offset=panel_pos))
         axis_D = spec.handle_axis_point_D()
         handle_rel = [axis_D[0] - hinge_x, axis_D[1], axis_D[2]]
         h = s.handle

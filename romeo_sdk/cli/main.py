@@ -1,0 +1,148 @@
+"""The ``romeo`` command line."""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from pathlib import Path
+
+from romeo_sdk.errors import RomeoError
+
+
+def _handle_dirs(arg: str | None) -> list[Path]:
+    """Folders of mesh handles to mix into random doors (``--handles DIR`` or $ROMEO_HANDLES)."""
+    root = arg or os.environ.get("ROMEO_HANDLES")
+    if not root:
+        return []
+    base = Path(root)
+    if not base.is_dir():
+        raise RomeoError(f"handle mesh folder not found: {base}")
+    return sorted(d for d in base.iterdir() if d.is_dir() and any(d.glob("*.stl")))
+
+
+def door_from_args(args: argparse.Namespace):
+    from romeo_sdk.world.door_spec import DoorSpec
+
+    if getattr(args, "door", None):
+        return DoorSpec.load(args.door)
+    return DoorSpec.random(args.door_seed, mesh_handle_dirs=_handle_dirs(getattr(args, "handles", None)))
+
+
+def cmd_backends(args: argparse.Namespace) -> int:
+    from romeo_sdk.registry import installed_backends, load_backend
+
+    infos = installed_backends()
+    if not infos:
+        print("no backends installed (pip install ./backends/pybullet)")
+        return 1
+    for name, info in infos.items():
+        try:
+            b = load_backend(name)
+            status = "ready" if b.available else "not implemented yet"
+            desc = b.description
+        except RomeoError as e:
+            status, desc = "broken", str(e)
+        print(f"{name:10s} {status:20s} {desc}  [{info.distribution}]")
+    return 0
+
+
+def cmd_snapshot(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from romeo_sdk.control.posture import drive_to
+    from romeo_sdk.imaging import depth_to_colour, write_png
+    from romeo_sdk.registry import open_robot
+
+    spec = door_from_args(args)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    spec.save(out / "door.json")
+    print(f"door: {spec.to_json(indent=None)}")
+    with open_robot(args.backend, world=spec, seed=args.seed) as robot:
+        prof = robot.profile
+        head, arm, cam = robot.head, robot.right_arm, robot.camera
+        head.set_targets(prof.posture("look_door", head.joint_names), speed=0.5)
+        ready = prof.posture("ready", arm.joint_names)
+        with tqdm(total=3.0, desc="settling the scene", unit="sim s", file=sys.stderr,
+                  bar_format="{desc}: {n:.1f}/{total:.1f} {unit} |{bar}|", mininterval=0.5) as bar:
+            def tick(t: float) -> None:
+                bar.n = min(t, 3.0)
+                bar.refresh()
+            if not args.arm_rest:
+                drive_to(arm, robot.clock, ready, timeout=2.5, on_tick=tick)
+            while robot.clock.now() < 3.0:
+                robot.clock.sleep(0.05)
+                tick(robot.clock.now())
+        cam.set_resolution(args.resolution)
+        frame = cam.read()
+        k = frame.intrinsics
+        paths = [
+            write_png(out / "rgb.png", frame.rgb),
+            write_png(out / "depth.png", depth_to_colour(frame.depth, k.min_range, k.max_range)),
+        ]
+        gt = robot.ground_truth
+        if gt is not None:
+            paths.append(write_png(out / "overview.png", gt.overview_image(960, 720)))
+    valid = float((frame.depth == frame.depth).mean())
+    print(f"camera {k.width}x{k.height}, fov {k.fov_deg[0]:.1f}x{k.fov_deg[1]:.1f} deg, "
+          f"{100 * valid:.0f}% valid depth, t={frame.stamp:.2f} s")
+    for p in paths:
+        print(f"wrote {p}")
+    print(f"wrote {out / 'door.json'} (reproduce with --door {out / 'door.json'})")
+    return 0
+
+
+def cmd_bench(args: argparse.Namespace) -> int:
+    from romeo_sdk.bench import run_bench
+
+    return run_bench(args)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="romeo", description="romeo_sdk command line")
+    sub = ap.add_subparsers(dest="cmd", required=True)
+
+    sub.add_parser("backends", help="list the installed backends").set_defaults(fn=cmd_backends)
+
+    sp = sub.add_parser("snapshot", help="write camera RGB, depth and an overview PNG of a door scene")
+    sp.add_argument("--backend", default="pybullet", help="backend URI (default: pybullet)")
+    g = sp.add_mutually_exclusive_group()
+    g.add_argument("--door-seed", type=int, default=0, help="random door from this seed")
+    g.add_argument("--door", help="a DoorSpec JSON file")
+    sp.add_argument("--handles", help="folder of mesh-handle folders to mix into random doors")
+    sp.add_argument("--seed", type=int, default=0, help="backend seed (sensor noise)")
+    sp.add_argument("--resolution", default="vga", help="camera resolution (vga, qvga)")
+    sp.add_argument("--arm-rest", action="store_true", help="leave the arm at rest")
+    sp.add_argument("--out", default="out/snapshot", help="output folder")
+    sp.set_defaults(fn=cmd_snapshot)
+
+    bp = sub.add_parser("bench", help="benchmarks (print figures, write JSON)")
+    bsub = bp.add_subparsers(dest="bench", required=True)
+    bs = bsub.add_parser("sim", help="simulated RGB-D rate and real-time factor")
+    bs.add_argument("--backend", default="pybullet")
+    bs.add_argument("--door-seed", type=int, default=0)
+    bs.add_argument("--frames", type=int, default=30, help="frames per resolution")
+    bs.add_argument("--sim-seconds", type=float, default=5.0, help="length of the real-time-factor run")
+    bs.add_argument("--json", help="write the figures here")
+    bs.set_defaults(fn=cmd_bench)
+    return ap
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return int(args.fn(args) or 0)
+    except RomeoError as e:
+        print(f"romeo: error: {e}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("romeo: interrupted; the robot was stopped", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())
+
+
+__all__ = ["build_parser", "main"]

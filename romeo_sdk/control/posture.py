@@ -1,0 +1,46 @@
+"""Joint-space moves through the safe arm: a saturated P loop on the backend clock.
+
+Until the whole-body controller lands this is how CLI tools bring an arm into
+a named posture; it is also a handy test of the velocity interface.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+
+import numpy as np
+
+from romeo_sdk.interfaces.arm import ArmChain
+from romeo_sdk.interfaces.clock import Clock
+
+
+def drive_to(
+    arm: ArmChain,
+    clock: Clock,
+    targets: Mapping[str, float],
+    timeout: float = 4.0,
+    gain: float = 3.0,
+    tolerance: float = 0.01,
+    tick: float = 0.01,
+    on_tick: Callable[[float], None] | None = None,
+) -> bool:
+    """Drive the named joints to ``targets`` (rad); True once all are within ``tolerance``."""
+    idx = [arm.joint_names.index(n) for n in targets]
+    goal = np.array(list(targets.values()))
+    goal = np.clip(goal, arm.limits.lower[idx], arm.limits.upper[idx])
+    start = clock.now()
+    reached = False
+    while clock.now() - start < timeout:
+        q = arm.positions()
+        err = goal - q[idx]
+        if np.all(np.abs(err) < tolerance):
+            reached = True
+            break
+        v = np.zeros(len(arm.joint_names))
+        v[idx] = gain * err
+        arm.command_velocities(v)
+        clock.sleep(tick)
+        if on_tick is not None:
+            on_tick(clock.now() - start)
+    arm.stop()
+    return reached

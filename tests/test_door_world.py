@@ -1,0 +1,157 @@
+"""The PyBullet door world: DoorSpec data, latch, handle spring, mesh handles and the grasp rule.
+
+These reach into the simulator (robot.hardware) to set up situations; apps never do.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from romeo_sdk import open_robot
+from romeo_sdk.geometry import R_to_quat, inv_T, make_T, pose_to_T
+from romeo_sdk.world.door_spec import DoorSpec
+from tests.conftest import mesh_handle_dirs
+
+
+def test_doorspec_json_round_trip_and_random_ranges(tmp_path):
+    for seed in range(20):
+        s = DoorSpec.random(seed, mesh_handle_dirs=mesh_handle_dirs())
+        assert 0.7 <= s.width <= 1.0
+        assert 25 <= math.degrees(s.latch.unlock_angle) <= 45
+        assert 0.09 <= s.handle.lever_length <= 0.15 and 0.03 <= s.handle.standoff <= 0.10
+        s.save(tmp_path / "d.json")
+        assert DoorSpec.load(tmp_path / "d.json") == s
+    assert DoorSpec.random(4) == DoorSpec.random(4)
+    assert DoorSpec.random(4) != DoorSpec.random(5)
+
+
+def _turn_and_pull(robot, turn: float, pull_torque: float = 6.0, seconds: float = 1.5):
+    """Drive the handle to ``turn`` and push the door open with a hinge torque."""
+    hw = robot.hardware
+    p, w = hw.p, hw.world
+    for _ in range(int(seconds / 0.01)):
+        p.setJointMotorControl2(w.door, w.HANDLE, p.POSITION_CONTROL, targetPosition=turn, force=20)
+        robot.clock.sleep(0.005)
+        # the latch/friction motor holds the hinge; an external torque pulls on it
+        for _ in range(1):
+            T = w.T_world_handle_link()
+            p.applyExternalForce(w.door, w.HINGE, [pull_torque / 0.5, 0, 0], T[:3, 3].tolist(), p.WORLD_FRAME)
+        robot.clock.sleep(0.005)
+
+
+def _handle_specs():
+    out = [DoorSpec.random(2)]
+    for d in mesh_handle_dirs():
+        s = DoorSpec.random(2)
+        s.handle.kind, s.handle.mesh_dir = "mesh", str(d)
+        out.append(s.validate())
+    return out
+
+
+@pytest.mark.parametrize("spec", _handle_specs(), ids=lambda s: s.handle.kind + ":" + s.handle.mesh_dir[-10:])
+def test_latch_holds_until_the_handle_turns(spec):
+    with open_robot("pybullet", world=spec, seed=0) as robot:
+        gt = robot.ground_truth
+        assert gt.latched()
+        _turn_and_pull(robot, turn=spec.latch.unlock_angle * 0.6)  # not far enough
+        assert gt.latched() and gt.hinge_angle() < 0.01
+        _turn_and_pull(robot, turn=spec.latch.unlock_angle + 0.1)
+        assert gt.handle_angle() >= spec.latch.unlock_angle
+        assert not gt.latched()
+        assert gt.hinge_angle() > 0.05  # the door opened toward the robot
+        # the handle frame: z is the door normal toward the robot, x along the lever
+        T = gt.T_base_handle()
+        assert T[:3, 2] @ np.array([-1.0, 0, 0]) > 0.5  # the normal faces the robot (-x_base)
+        # release the handle: the spring returns it to rest
+        p, w = robot.hardware.p, robot.hardware.world
+        p.setJointMotorControl2(w.door, w.HANDLE, p.VELOCITY_CONTROL, targetVelocity=0, force=0)
+        robot.clock.sleep(1.0)
+        assert gt.handle_angle() < 0.05
+
+
+def test_door_relatches_when_closed():
+    spec = DoorSpec.random(6)
+    with open_robot("pybullet", world=spec, seed=0) as robot:
+        gt = robot.ground_truth
+        _turn_and_pull(robot, turn=spec.latch.unlock_angle + 0.1)
+        assert not gt.latched() and gt.hinge_angle() > 0.05
+        p, w = robot.hardware.p, robot.hardware.world
+        p.setJointMotorControl2(w.door, w.HANDLE, p.VELOCITY_CONTROL, targetVelocity=0, force=0)
+        for _ in range(300):  # push it shut
+            p.setJointMotorControl2(w.door, w.HINGE, p.VELOCITY_CONTROL, targetVelocity=-1.0, force=30)
+            w.latched or robot.clock.sleep(0.01)
+            if w.latched:
+                break
+        assert gt.latched() and gt.hinge_angle() < 0.02
+
+
+def _align(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Smallest rotation taking unit vector a onto unit vector b."""
+    v, c = np.cross(a, b), float(a @ b)
+    if np.linalg.norm(v) < 1e-9:
+        return np.eye(3) if c > 0 else -np.eye(3)
+    K = np.array([[0, -v[2], v[1]], [v[2], 0, -v[0]], [-v[1], v[0], 0]])
+    return np.eye(3) + K + K @ K / (1 + c)
+
+
+def _place_grip_in_hand(robot) -> None:
+    """Move the whole door (collisions with the robot off) so the grip runs through
+    the grasp region along the grasp axis: a test fixture, not something apps can do."""
+    hw = robot.hardware
+    p, w = hw.p, hw.world
+    for link in range(-1, p.getNumJoints(hw.robot)):
+        for dl in (-1, w.HINGE, w.HANDLE):
+            p.setCollisionFilterPair(hw.robot, w.door, link, dl, 0)
+    for j in (w.HINGE, w.HANDLE):
+        p.resetJointState(w.door, j, 0.0, 0.0)
+    p.changeDynamics(w.door, w.HINGE, mass=0.0)  # a fixture door: no sagging on its tilted hinge
+    g = robot.profile.grippers["right_hand"]
+    T_world_tip = hw.T_world_base @ robot.ground_truth.T_base_hand()
+    a, b = w.grip_segment_world()
+    goal_mid = T_world_tip[:3, :3] @ np.asarray(g.grasp_region_center) + T_world_tip[:3, 3]
+    goal_dir = T_world_tip[:3, :3] @ np.asarray(g.grasp_axis)
+    R = _align((b - a) / np.linalg.norm(b - a), goal_dir / np.linalg.norm(goal_dir))
+    T_door = pose_to_T(*p.getBasePositionAndOrientation(w.door))
+    T_new = make_T(p=goal_mid) @ make_T(R) @ make_T(p=-(a + b) / 2) @ T_door
+    p.resetBasePositionAndOrientation(w.door, T_new[:3, 3].tolist(), R_to_quat(T_new[:3, :3]).tolist())
+
+
+def _nudge_grip_to_region(robot) -> None:
+    hw = robot.hardware
+    p, w = hw.p, hw.world
+    g = robot.profile.grippers["right_hand"]
+    T_world_tip = hw.T_world_base @ robot.ground_truth.T_base_hand()
+    goal = T_world_tip[:3, :3] @ np.asarray(g.grasp_region_center) + T_world_tip[:3, 3]
+    a, b = w.grip_segment_world()
+    pos, orn = p.getBasePositionAndOrientation(w.door)
+    p.resetBasePositionAndOrientation(w.door, (np.asarray(pos) + goal - (a + b) / 2).tolist(), orn)
+
+
+def test_grasp_only_when_the_closed_hand_encloses_the_grip():
+    spec = DoorSpec.random(8)
+    with open_robot("pybullet", world=spec, seed=0) as robot:
+        hand, clock, gt = robot.right_hand, robot.clock, robot.ground_truth
+        hand.close()
+        clock.sleep(1.5)
+        assert not hand.is_holding() and not gt.grasped()  # nothing in the hand
+        hand.open()
+        clock.sleep(1.5)
+        _place_grip_in_hand(robot)
+        for _ in range(4):  # the tilted door settles on its hinge: take the residual out
+            clock.sleep(0.2)
+            _nudge_grip_to_region(robot)
+        assert not hand.is_holding()  # open hand: no grasp yet
+        hand.close()
+        clock.sleep(1.5)
+        a, b = robot.hardware.world.grip_segment_world()
+        tip = robot.hardware.T_world_base @ gt.T_base_hand()
+        if not hand.is_holding():
+            pytest.fail(f"no grasp; grip mid in tip frame: {(inv_T(tip) @ np.append((a + b) / 2, 1))[:3]}")
+        assert gt.grasped()
+        assert hand.aperture() > hand.target() + 0.1  # the fingers stall on the grip
+        hand.open()
+        clock.sleep(0.5)
+        assert not hand.is_holding() and not gt.grasped()

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import pytest
@@ -13,7 +14,8 @@ from romeo_sdk.world.door_spec import DoorSpec
 CONTRACT_BACKENDS = ["pybullet"]
 
 REPO = Path(__file__).resolve().parents[1]
-SHARED_HANDLES = REPO.parent / "shared" / "handles"
+# third-party mesh handles: ../shared/handles beside the clone (as in CI), or $ROMEO_HANDLES
+SHARED_HANDLES = Path(os.environ.get("ROMEO_HANDLES", REPO.parent / "shared" / "handles"))
 
 
 def mesh_handle_dirs() -> list[Path]:

@@ -13,7 +13,7 @@ import pytest
 from romeo_sdk import open_robot
 from romeo_sdk.geometry import R_to_quat, inv_T, make_T, pose_to_T
 from romeo_sdk.world.door_spec import DoorSpec
-from tests.conftest import mesh_handle_dirs
+from tests.conftest import SHARED_HANDLES, mesh_handle_dirs
 
 
 def test_doorspec_json_round_trip_and_random_ranges(tmp_path):
@@ -26,6 +26,13 @@ def test_doorspec_json_round_trip_and_random_ranges(tmp_path):
         assert DoorSpec.load(tmp_path / "d.json") == s
     assert DoorSpec.random(4) == DoorSpec.random(4)
     assert DoorSpec.random(4) != DoorSpec.random(5)
+
+
+def test_shared_mesh_handles_are_present():
+    """Without them the mesh-handle cases below would silently not run."""
+    if not SHARED_HANDLES.is_dir():
+        pytest.skip(f"no mesh handles at {SHARED_HANDLES} (set ROMEO_HANDLES)")
+    assert len(mesh_handle_dirs()) == 2
 
 
 def _turn_and_pull(robot, turn: float, pull_torque: float = 6.0, seconds: float = 1.5):

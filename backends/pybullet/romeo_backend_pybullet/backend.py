@@ -180,7 +180,6 @@ class PyBulletHardware(Hardware):
         for n, q in self.q_target.items():
             p.resetJointState(self.robot, self.joint_index[n], q)
         self.v_cmd: dict[str, float] = {}
-        self.max_speed: dict[str, float] = {}
         # place the base: sole on the floor, grip where the spec says
         T_world_base = self._placement()
         p.resetBasePositionAndOrientation(self.robot, *self._pose(T_world_base))

@@ -42,10 +42,9 @@ def _turn_and_pull(robot, turn: float, pull_torque: float = 6.0, seconds: float 
     for _ in range(int(seconds / 0.01)):
         p.setJointMotorControl2(w.door, w.HANDLE, p.POSITION_CONTROL, targetPosition=turn, force=20)
         robot.clock.sleep(0.005)
-        # the latch/friction motor holds the hinge; an external torque pulls on it
-        for _ in range(1):
-            T = w.T_world_handle_link()
-            p.applyExternalForce(w.door, w.HINGE, [pull_torque / 0.5, 0, 0], T[:3, 3].tolist(), p.WORLD_FRAME)
+        # the latch/friction motor holds the hinge; an external force at the handle pulls on it
+        T = w.T_world_handle_link()
+        p.applyExternalForce(w.door, w.HINGE, [pull_torque / 0.5, 0, 0], T[:3, 3].tolist(), p.WORLD_FRAME)
         robot.clock.sleep(0.005)
 
 
@@ -89,9 +88,9 @@ def test_door_relatches_when_closed():
         p.setJointMotorControl2(w.door, w.HANDLE, p.VELOCITY_CONTROL, targetVelocity=0, force=0)
         for _ in range(300):  # push it shut
             p.setJointMotorControl2(w.door, w.HINGE, p.VELOCITY_CONTROL, targetVelocity=-1.0, force=30)
-            w.latched or robot.clock.sleep(0.01)
             if w.latched:
                 break
+            robot.clock.sleep(0.01)
         assert gt.latched() and gt.hinge_angle() < 0.02
 
 

@@ -37,7 +37,7 @@ from romeo_backend_pybullet.camera import (
 from romeo_backend_pybullet.door_world import DoorWorld
 from romeo_backend_pybullet.render_assets import render_urdf
 from romeo_sdk.errors import BackendUnavailableError, CommandError, DoorSpecError
-from romeo_sdk.geometry import inv_T, make_T, pose_to_T, rot_z
+from romeo_sdk.geometry import T_to_pose, inv_T, make_T, pose_to_T, rot_z
 from romeo_sdk.hardware import Backend, BackendOptions, BackendURI, Hardware
 from romeo_sdk.interfaces.camera import CameraIntrinsics, RGBDFrame
 from romeo_sdk.interfaces.clock import Clock
@@ -244,8 +244,6 @@ class PyBulletHardware(Hardware):
 
     @staticmethod
     def _pose(T: np.ndarray):
-        from romeo_sdk.geometry import T_to_pose
-
         return T_to_pose(T)
 
     # ---------------------------------------------------------------- time

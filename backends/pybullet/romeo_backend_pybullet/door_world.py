@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from romeo_sdk.geometry import make_T, pose_to_T
+from romeo_sdk.geometry import R_to_quat, make_T, pose_to_T
 from romeo_sdk.world.door_spec import DoorSpec
 
 LATCH_ZONE = 0.01  # rad
@@ -99,8 +99,6 @@ def _R_x_to(v: np.ndarray) -> np.ndarray:
 
 class DoorWorld:
     def __init__(self, p, spec: DoorSpec) -> None:
-        from romeo_sdk.geometry import R_to_quat
-
         self.p = p
         self.spec = spec
         s, e = spec, spec.hinge_sign
@@ -142,7 +140,7 @@ class DoorWorld:
         handle_axis = [e if h.turn == "down" else -e, 0, 0]
         # handle frame in the handle link frame: x = lever dir (-e y), z = door normal (+x)
         R_lh = np.column_stack([[0, -e, 0], [0, 0, -e], [1, 0, 0]]).astype(float)
-        h_col, h_vis, self.handle_geom = self._handle_shapes(R_lh, R_to_quat)
+        h_col, h_vis, self.handle_geom = self._handle_shapes(R_lh)
         self.door = p.createMultiBody(
             baseMass=0, baseCollisionShapeIndex=-1, baseVisualShapeIndex=-1,
             basePosition=[hinge_x, 0, 0],
@@ -171,7 +169,7 @@ class DoorWorld:
         self.latched = True
         self._apply_latch()
 
-    def _handle_shapes(self, R_lh, R_to_quat):
+    def _handle_shapes(self, R_lh):
         """Collision and visual shapes of the handle link, plus its grip segment."""
         p, h = self.p, self.spec.handle
         x_l = R_lh[:, 0]  # lever direction in link coords

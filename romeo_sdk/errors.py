@@ -33,3 +33,7 @@ class DoorSpecError(RomeoError, ValueError):
 
 class ConnectionLostError(RomeoError, ConnectionError):
     """The backend stopped answering; the robot was asked to hold still."""
+
+
+class PerceptionInputError(RomeoError, ValueError):
+    """A frame handed to perception is malformed (wrong size, intrinsics that do not match)."""

@@ -126,7 +126,29 @@ def build_parser() -> argparse.ArgumentParser:
     bs.add_argument("--sim-seconds", type=float, default=5.0, help="length of the real-time-factor run")
     bs.add_argument("--json", help="write the figures here")
     bs.set_defaults(fn=cmd_bench)
+
+    ep = sub.add_parser("eval", help="evaluations against simulator ground truth (print a table, write JSON + PNG)")
+    esub = ep.add_subparsers(dest="eval", required=True)
+    pe = esub.add_parser("perception", help="handle localization on random rendered door views")
+    pe.add_argument("--views", type=int, default=100, help="number of views (each a new random door)")
+    pe.add_argument("--seed", type=int, default=0)
+    pe.add_argument("--method", choices=["ours", "seed", "both"], default="ours",
+                    help="ours, the 2017 seed pipeline, or both side by side on the same frames")
+    pe.add_argument("--noise", choices=["sr300", "none"], default="sr300", help="depth noise model")
+    pe.add_argument("--frames", type=int, default=5, help="frames per view (first detection, then tracking)")
+    pe.add_argument("--handles", help="folder of mesh-handle folders (default: ../shared/handles or $ROMEO_HANDLES)")
+    pe.add_argument("--only", choices=["plain", "hand", "no_handle"],
+                    help="sample one kind of view only (default: 70%% plain, 20%% hand, 10%% no handle)")
+    pe.add_argument("--json", default="out/eval_perception.json", help="write the figures here")
+    pe.add_argument("--png", help="report image (default: next to the JSON)")
+    pe.set_defaults(fn=cmd_eval_perception)
     return ap
+
+
+def cmd_eval_perception(args: argparse.Namespace) -> int:
+    from romeo_sdk.evaluation.perception_eval import run_perception_eval
+
+    return run_perception_eval(args)
 
 
 def main(argv: list[str] | None = None) -> int:

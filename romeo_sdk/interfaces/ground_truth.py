@@ -10,6 +10,8 @@ from abc import ABC, abstractmethod
 
 import numpy as np
 
+from romeo_sdk.interfaces.camera import RGBDFrame
+
 
 class GroundTruth(ABC):
     @abstractmethod
@@ -44,3 +46,20 @@ class GroundTruth(ABC):
     @abstractmethod
     def overview_image(self, width: int = 800, height: int = 600) -> np.ndarray:
         """A third-person RGB view (uint8 HxWx3) of robot and door, for people to look at."""
+
+    # ---- evaluation scenes: a simulator can pose its camera and robot freely
+    @abstractmethod
+    def render_camera(self, T_base_camera: np.ndarray, resolution: str = "vga", frames: int = 1,
+                      light: dict | None = None) -> list[RGBDFrame]:
+        """The robot's depth camera as if its optical frame were at ``T_base_camera``.
+
+        One render, returned as ``frames`` frames with independent sensor noise (a
+        perception evaluation needs consecutive frames of one view without paying
+        for a render each). ``light`` may set ``direction``, ``ambient``,
+        ``diffuse`` and ``specular`` of the RGB shading.
+        """
+
+    @abstractmethod
+    def set_joint_positions(self, positions: dict[str, float]) -> None:
+        """Teleport joints and hold them there: builds evaluation scenes, bypassing
+        the safety layer, so nothing but evaluation code may call it."""

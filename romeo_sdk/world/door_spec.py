@@ -39,7 +39,7 @@ class LatchSpec:
 
 @dataclass
 class HandleSpec:
-    kind: Literal["lever", "mesh"] = "lever"
+    kind: Literal["lever", "mesh", "none"] = "lever"  # none: a bare door (perception tests)
     height: float = 1.0  # m, rotation axis above the floor
     inset: float = 0.07  # m, rotation axis from the door's free edge
     turn: Literal["down", "up"] = "down"  # how the lever's free end moves to unlatch
@@ -102,7 +102,7 @@ class DoorSpec:
             (0.01 <= self.thickness <= 0.1, f"thickness {self.thickness} m outside 0.01-0.1"),
             (self.hinge_side in ("left", "right"), f"hinge_side must be left|right, not {self.hinge_side!r}"),
             (self.opening in ("pull", "push"), f"opening must be pull|push, not {self.opening!r}"),
-            (h.kind in ("lever", "mesh"), f"handle.kind must be lever|mesh, not {h.kind!r}"),
+            (h.kind in ("lever", "mesh", "none"), f"handle.kind must be lever|mesh|none, not {h.kind!r}"),
             (h.turn in ("down", "up"), f"handle.turn must be down|up, not {h.turn!r}"),
             (0.3 <= h.height <= 1.8, f"handle.height {h.height} m outside 0.3-1.8"),
             (0.03 <= h.inset < self.width / 2, f"handle.inset {h.inset} m outside 0.03-width/2"),

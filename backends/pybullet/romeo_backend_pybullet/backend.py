@@ -51,6 +51,7 @@ GRIP_FORCE = 120.0  # N, max force of the grasp constraint
 POSITION_GAIN = 0.3
 MIN_MOTOR_FORCE = 2.0  # N m, for joints whose URDF effort is 0 (fingers)
 RENDER_NEAR_FAR = 0.05  # the render near plane; the sensor's min range clips later
+DEFAULT_LIGHT = {"direction": (1.0, -0.6, 2.0), "ambient": 0.6, "diffuse": 0.35, "specular": 0.05}
 
 
 class SimClock(Clock):
@@ -97,6 +98,14 @@ class PyBulletGroundTruth(GroundTruth):
 
     def overview_image(self, width: int = 800, height: int = 600) -> np.ndarray:
         return self._hw.render_overview(width, height)
+
+    def render_camera(self, T_base_camera: np.ndarray, resolution: str = "vga", frames: int = 1,
+                      light: dict | None = None) -> list[RGBDFrame]:
+        camera = next(iter(self._hw.profile.cameras))
+        return self._hw.render_frames(camera, resolution, np.asarray(T_base_camera, float), frames, light)
+
+    def set_joint_positions(self, positions: dict[str, float]) -> None:
+        self._hw.set_joint_positions(positions)
 
 
 class PyBulletHardware(Hardware):
@@ -335,20 +344,51 @@ class PyBulletHardware(Hardware):
         if cached is not None and cached[0] == self.steps:
             return cached[1]
         spec = self.profile.cameras[camera]
-        k = intrinsics_for(spec, resolution)
         T_base_cam = self.T_base_frame(spec.frame) @ T_frame_optical(spec)
-        T_world_cam = self.T_world_base @ T_base_cam
-        near, far = RENDER_NEAR_FAR, k.max_range + 0.5
-        img = self.p.getCameraImage(k.width, k.height, view_matrix(T_world_cam), projection_matrix(k, near, far),
-                                    renderer=self.pb.ER_TINY_RENDERER, flags=self.pb.ER_NO_SEGMENTATION_MASK,
-                                    lightDirection=[1.0, -0.6, 2.0], shadow=0)
-        rgb = np.asarray(img[2], dtype=np.uint8).reshape(k.height, k.width, 4)[:, :, :3].copy()
-        depth = zbuffer_to_depth(np.asarray(img[3], dtype=np.float64).reshape(k.height, k.width), near, far)
-        depth = apply_noise(depth, k, spec.noise, self.rng if self.noise else None)
-        self._frame_counter += 1
-        frame = RGBDFrame(rgb, depth, self.clock.now(), self._frame_counter, k, T_base_cam)
+        frame = self.render_frames(camera, resolution, T_base_cam, 1)[0]
         self._render_cache[key] = (self.steps, frame)
         return frame
+
+    def render_frames(self, camera: str, resolution: str, T_base_cam: np.ndarray, count: int,
+                      light: dict | None = None) -> list[RGBDFrame]:
+        """One render from ``T_base_cam``, delivered as ``count`` frames with independent noise."""
+        spec = self.profile.cameras[camera]
+        k = intrinsics_for(spec, resolution)
+        T_world_cam = self.T_world_base @ T_base_cam
+        near, far = RENDER_NEAR_FAR, k.max_range + 0.5
+        lk = dict(DEFAULT_LIGHT, **(light or {}))
+        img = self.p.getCameraImage(k.width, k.height, view_matrix(T_world_cam), projection_matrix(k, near, far),
+                                    renderer=self.pb.ER_TINY_RENDERER, flags=self.pb.ER_NO_SEGMENTATION_MASK,
+                                    lightDirection=list(lk["direction"]), lightAmbientCoeff=lk["ambient"],
+                                    lightDiffuseCoeff=lk["diffuse"], lightSpecularCoeff=lk["specular"],
+                                    shadow=0)
+        rgb = np.asarray(img[2], dtype=np.uint8).reshape(k.height, k.width, 4)[:, :, :3].copy()
+        clean = zbuffer_to_depth(np.asarray(img[3], dtype=np.float64).reshape(k.height, k.width), near, far)
+        frames = []
+        for _ in range(count):
+            depth = apply_noise(clean, k, spec.noise, self.rng if self.noise else None)
+            self._frame_counter += 1
+            frames.append(RGBDFrame(rgb, depth, self.clock.now(), self._frame_counter, k, T_base_cam.copy()))
+        return frames
+
+    def set_joint_positions(self, positions: dict[str, float]) -> None:
+        """Teleport joints (evaluation scenes only) and hold them there."""
+        p = self.p
+        for n, q in positions.items():
+            if n not in self.joint_index:
+                raise CommandError(f"unknown joint '{n}'")
+            targets = [(n, float(q))]
+            if n in self.hand_state:
+                self.hand_state[n] = self.hand_goal[n] = float(q)
+                targets += [(m, mul * float(q) + off) for m, mul, off in self.mimic[n]]
+            for m, qm in targets:
+                i = self.joint_index[m]
+                p.resetJointState(self.robot, i, qm)
+                self.q_target[m] = qm
+                self.v_cmd.pop(m, None)
+                p.setJointMotorControl2(self.robot, i, p.POSITION_CONTROL, targetPosition=qm,
+                                        force=self.effort[m], positionGain=POSITION_GAIN)
+        self._render_cache.clear()
 
     def render_empty_ms(self, resolution: str) -> float:
         """Benchmark baseline: one render with nothing in view (TinyRenderer's fixed cost)."""

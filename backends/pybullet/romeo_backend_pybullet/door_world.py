@@ -174,6 +174,10 @@ class DoorWorld:
         p, h = self.p, self.spec.handle
         x_l = R_lh[:, 0]  # lever direction in link coords
         n_l = R_lh[:, 2]  # door normal in link coords
+        if h.kind == "none":
+            # no body at all; the lever's segment stays defined so placement still works
+            L, so = h.lever_length, h.standoff
+            return -1, -1, HandleGeometry(np.array([0.3 * L, 0, so]), np.array([L, 0, so]), R_lh)
         if h.kind == "lever":
             r = h.grip_diameter / 2
             L, so = h.lever_length, h.standoff

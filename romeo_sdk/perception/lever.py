@@ -87,7 +87,7 @@ def fit_lever(P: np.ndarray, H: np.ndarray, plane: DoorPlane, k: CameraIntrinsic
     ``pixel_step`` is the sampling stride of the points.
     """
     if len(P) < max(8, limits.min_points // (pixel_step * pixel_step)):
-        return f"only {len(P)} points"
+        return f"too few points ({len(P)})"
     n = plane.normal
     u, c, extent, _ = shape_of(P, plane)
     if u_hint is not None:
@@ -159,7 +159,8 @@ def fit_lever(P: np.ndarray, H: np.ndarray, plane: DoorPlane, k: CameraIntrinsic
     # while tracking, a lever cut short by a hand is still this lever (the caller keeps its length)
     if not (axis_hint is not None and length < limits.length_max) and \
             not limits.length_min - 0.01 <= length <= limits.length_max + 0.01:
-        return f"lever length {100 * length:.1f} cm outside {100 * limits.length_min:.0f}-{100 * limits.length_max:.0f}"
+        return (f"lever length out of range ({100 * length:.1f} cm, not "
+                f"{100 * limits.length_min:.0f}-{100 * limits.length_max:.0f})")
     x = u * inward
     origin = g_foot + ((c + s_axis * u) - g_foot) @ u * u
     return LeverFit(origin, x, length, standoff, r, score, len(P), extent, width)

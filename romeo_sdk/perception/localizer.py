@@ -24,6 +24,7 @@ Pipeline (all on the organised depth image, see ``depth.py``):
 from __future__ import annotations
 
 import math
+import re
 import time
 from dataclasses import dataclass, field
 
@@ -50,11 +51,13 @@ class LocalizerConfig:
     max_door_tilt_deg: float = 25.0  # door normal vs horizontal in the base frame
     max_view_angle_deg: float = 75.0  # beyond this the door is seen edge-on
     detect_width: int = 320  # the height map for detection is strided to about this width
+    cut_jump: float = 0.015  # m; protruding neighbours further apart than this are different objects
     min_support: float = 0.5  # share of a candidate's surroundings that must be door
     track_band: float = 0.02  # m, beyond the grip radius, of stand-off while tracking
     occluded_length: float = 0.85  # a tracked lever shorter than this share is taken as occluded
     track_turn: float = math.radians(25)  # rad, how far the lever may turn between two frames
-    roi_pixels: int = 12000  # a tracking window larger than this is strided down to it
+    axis_step: float = 0.006  # m; a tracked axis point moving further in one frame is not trusted
+    roi_pixels: int = 30000  # a tracking window larger than this is strided down to it
     seed: int = 0  # RANSAC seed: the same frames give the same answers
     limits: LeverLimits = field(default_factory=LeverLimits)
     filter: SE3FilterConfig = field(default_factory=SE3FilterConfig)
@@ -153,13 +156,15 @@ class HandleLocalizer:
         step = max(1, round(k.width / cfg.detect_width))
         Hs = heights(depth, k, plane, slice(None), slice(None), step)
         with np.errstate(invalid="ignore"):
-            mask = ((Hs >= cfg.protrusion_min) & (Hs <= cfg.protrusion_max)).astype(np.uint8)
+            mask = (Hs >= cfg.protrusion_min) & (Hs <= cfg.protrusion_max)
+        mask = _cut_depth_jumps(mask, Hs, cfg.cut_jump).astype(np.uint8)
         count, labels, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
         fits: list[tuple[LeverFit, tuple, np.ndarray]] = []
         rejected: list[str] = []
         for i in range(1, count):
             x0, y0, w, h, area = stats[i]
             if area < 3:
+                rejected.append("speck")
                 continue
             roi = (x0 * step, y0 * step, min(k.width, (x0 + w) * step + step),
                    min(k.height, (y0 + h) * step + step))
@@ -212,7 +217,7 @@ class HandleLocalizer:
             inside &= gate(Pw, Hf)
         rows, cols = np.nonzero(inside)
         if len(rows) < max(8, cfg.limits.min_points // (st * st)):
-            return f"only {len(rows)} points"
+            return f"too few points ({len(rows)})"
         P = Pw[rows, cols].astype(np.float64)
         H = plane.height(P)
         rows, cols = rows * st + V0, cols * st + U0
@@ -258,10 +263,16 @@ class HandleLocalizer:
         if u1 - u0 < 4 or v1 - v0 < 4:
             return self._coast(prior, T_cam_base, plane, base, "tracked handle left the image")
         band = prior.radius + cfg.track_band
+        near_axis = [0]  # pixels of something in front of the grip, near the tracked axis
 
         def gate(Pw, Hf):
             with np.errstate(invalid="ignore"):
                 ok = np.abs(Hf - prior.standoff) <= band
+                front = (Hf > prior.standoff + band) & (Hf < 1.0)
+            if front.any():
+                fq = Pw[front] - a.astype(np.float32)
+                fr = np.hypot(fq @ e1.astype(np.float32), fq @ e2.astype(np.float32))
+                near_axis[0] = int(np.sum(fr < prior.radius + 0.03))
             rows, cols = np.nonzero(ok)
             dq = Pw[rows, cols] - a.astype(np.float32)  # in-plane offsets from the tracked axis
             c1, c2 = dq @ e1.astype(np.float32), dq @ e2.astype(np.float32)
@@ -294,8 +305,10 @@ class HandleLocalizer:
                                    f"handle {100 * hidden:.0f}% hidden by something in front of it", occluded=True)
             return self._coast(prior, T_cam_base, plane, base, f"tracked handle not measured: {res}")
         fit, roi, pix = res
-        occluded = fit.length < cfg.occluded_length * prior.length or \
-            np.linalg.norm(fit.origin - a) > 0.02
+        # a hand over the axis end, a lever that looks shorter, or an axis that jumped: the
+        # measured axis point is not the handle's; keep the tracked one
+        occluded = near_axis[0] >= 5 or self._axis_end_hidden(depth, k, a, e1, plane.normal, prior) or \
+            fit.length < cfg.occluded_length * prior.length or np.linalg.norm(fit.origin - a) > cfg.axis_step
         if occluded:
             # keep the tracked axis point and length; measure only the lever direction
             tip = fit.origin + fit.x * fit.length
@@ -306,10 +319,30 @@ class HandleLocalizer:
             weight = float(np.clip(np.linalg.norm(x) / prior.length, 0.1, 1.0)) ** 2
             fit = LeverFit(a, x / np.linalg.norm(x), prior.length, prior.standoff, prior.radius,
                            fit.end_score, fit.points, fit.extent, fit.width)
+        else:
+            # a lever's length does not change: only small corrections are let in, slowly
+            dl = fit.length - prior.length
+            fit.length = prior.length + (0.2 * dl if abs(dl) < 0.01 else 0.0)
         base["candidates"] = 1
         est = self._report(fit, plane, roi, pix, T_base_cam, base, fresh=False, weight=weight if occluded else 1.0,
                            note="lever partly hidden: kept the tracked axis point" if occluded else "")
         return est
+
+    @staticmethod
+    def _axis_end_hidden(depth, k, a, x, n, prior: _Track) -> bool:
+        """Whether something nearer the camera covers the tracked axis end (hub, rose, cap)."""
+        y = np.cross(n, x)
+        r, top = prior.radius, prior.standoff + prior.radius
+        # the front of the grip around the axis: nothing of the handle can be nearer the camera
+        pts = np.array([a + n * top + x * dx + y * dy for dx in (-0.5 * r, 0.0, r, 2.5 * r)
+                        for dy in (-0.5 * r, 0.0, 0.5 * r)])
+        if np.any(pts[:, 2] <= 0.05):
+            return False
+        uv = np.round(project(pts, k)).astype(int)
+        inside = (uv[:, 0] >= 0) & (uv[:, 0] < k.width) & (uv[:, 1] >= 0) & (uv[:, 1] < k.height)
+        z = depth[uv[inside, 1], uv[inside, 0]]
+        with np.errstate(invalid="ignore"):
+            return bool(np.any(z < pts[inside, 2] - 0.015))
 
     @staticmethod
     def _occluded_share(depth, k, a, x, n, prior: _Track) -> float:
@@ -374,6 +407,25 @@ class HandleLocalizer:
         return HandleEstimate(status=status, reason=why, track=track, **base)
 
 
+def _cut_depth_jumps(mask: np.ndarray, H: np.ndarray, jump: float) -> np.ndarray:
+    """Drop mask pixels that border another mask pixel across a height jump.
+
+    A hand in front of a lever touches it in the image but not in depth: cutting
+    along such jumps keeps them apart. Pixels bordering the door are left alone
+    (the door is not in the mask), so a thin grip is not eroded away.
+    """
+    Hn = np.where(mask, H, np.nan)
+    cut = np.zeros_like(mask)
+    with np.errstate(invalid="ignore"):
+        for dv, du in ((0, 1), (1, 0)):
+            a = Hn[: Hn.shape[0] - dv, : Hn.shape[1] - du]
+            b = Hn[dv:, du:]
+            j = np.abs(a - b) > jump  # False where either is outside the mask (NaN)
+            cut[: Hn.shape[0] - dv, : Hn.shape[1] - du] |= j
+            cut[dv:, du:] |= j
+    return mask & ~cut
+
+
 def _confidence(fit: LeverFit, lim: LeverLimits) -> float:
     """In [0, 1]: enough points, a plausible length, a decided axis end."""
     c_pts = min(1.0, fit.points / 80.0)
@@ -385,10 +437,11 @@ def _confidence(fit: LeverFit, lim: LeverLimits) -> float:
 
 
 def _tally(reasons: list[str]) -> str:
+    """'3 too long, 1 too wide' from the per-candidate reasons (numbers dropped)."""
     keys: dict[str, int] = {}
     for r in reasons:
-        key = r.split(" (")[0].split(" ")[0:2]
-        keys[" ".join(key)] = keys.get(" ".join(key), 0) + 1
+        key = re.sub(r"[-+\d.:]+", "", r.split(" (")[0]).split("cm")[0].strip()
+        keys[key] = keys.get(key, 0) + 1
     return ", ".join(f"{v} {k}" for k, v in sorted(keys.items(), key=lambda kv: -kv[1]))
 
 

@@ -24,7 +24,10 @@ same joint trajectory, bit for bit.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import contextlib
+import os
+import sys
+from collections.abc import Iterator, Sequence
 
 import numpy as np
 
@@ -52,6 +55,29 @@ POSITION_GAIN = 0.3
 MIN_MOTOR_FORCE = 2.0  # N m, for joints whose URDF effort is 0 (fingers)
 RENDER_NEAR_FAR = 0.05  # the render near plane; the sensor's min range clips later
 DEFAULT_LIGHT = {"direction": (1.0, -0.6, 2.0), "ambient": 0.6, "diffuse": 0.35, "specular": 0.05}
+
+
+@contextlib.contextmanager
+def _quiet_stdout(enabled: bool = True) -> Iterator[None]:
+    """Silence what the PyBullet C library prints on import and connect ("argv[0]=", build
+    time): it lands between a CLI's progress bars and its results. Python output is unaffected."""
+    if not enabled:
+        yield
+        return
+    sys.stdout.flush()
+    try:
+        fd = sys.stdout.fileno()
+    except (AttributeError, OSError, ValueError):  # no real stdout (captured, redirected)
+        yield
+        return
+    saved = os.dup(fd)
+    try:
+        with open(os.devnull, "w") as null:
+            os.dup2(null.fileno(), fd)
+            yield
+    finally:
+        os.dup2(saved, fd)
+        os.close(saved)
 
 
 class SimClock(Clock):
@@ -135,12 +161,14 @@ class PyBulletHardware(Hardware):
     # ----------------------------------------------------------- lifecycle
     def connect(self) -> None:
         try:
-            import pybullet
-            from pybullet_utils.bullet_client import BulletClient
+            with _quiet_stdout():
+                import pybullet
+                from pybullet_utils.bullet_client import BulletClient
         except ImportError as e:  # pragma: no cover - depends on the install
             raise BackendUnavailableError(f"pybullet is not installed ({e}); run scripts/bootstrap.sh") from e
         self.pb = pybullet
-        p = self.p = BulletClient(connection_mode=pybullet.GUI if self.gui else pybullet.DIRECT)
+        with _quiet_stdout(not self.gui):
+            p = self.p = BulletClient(connection_mode=pybullet.GUI if self.gui else pybullet.DIRECT)
         # 10 solver iterations: half the step cost of PyBullet's default 50, and
         # the position motors still track (the contract suite checks it)
         p.setPhysicsEngineParameter(fixedTimeStep=self.dt, numSolverIterations=10,

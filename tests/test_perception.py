@@ -117,6 +117,24 @@ def test_wrong_sized_frame_and_mismatched_intrinsics_are_clear_errors():
         make_localizer("magic")
 
 
+def test_garbage_depth_gets_a_status_not_an_exception():
+    rng = np.random.default_rng(0)
+    shapes, _ = lever_scene(door_pose(), 180)
+    good = render(shapes)
+    loc = HandleLocalizer()
+    for i in range(12):
+        d = rng.uniform(-1.0, 3.0, good.depth.shape).astype(np.float32)  # no structure at all
+        if i % 3 == 1:
+            d = good.depth.copy()
+            d[rng.random(d.shape) < 0.5] = np.inf  # half the pixels infinite
+        if i % 3 == 2:
+            d = good.depth.copy()
+            d[:, ::2] = -1.0  # every other column negative
+        est = loc.localize(replace(good, depth=d, frame_id=i, stamp=0.1 * i))
+        assert est.status in tuple(Status)
+        assert (est.T_camera_handle is None) == (not est.ok)
+
+
 def test_tracking_survives_a_hand_on_the_handle():
     T_door = door_pose(0.6, 10, -15)
     shapes, T = lever_scene(T_door, 180, length=0.12, standoff=0.06)

@@ -336,6 +336,36 @@ def _fmt(v) -> str:
     return f"{v:.3f}" if abs(v) < 10 else f"{v:.1f}"
 
 
+def _grip_front_cm(r: dict) -> float:
+    """How far the front of the grip stands off the door (what the 2017 slab had to contain)."""
+    h = r["door"]["handle"]
+    if h["kind"] == "mesh":
+        return 5.0  # the DoorGym levers' fronts are at 48-55 mm (README in ../shared/handles)
+    return 100 * (h["standoff"] + h["grip_diameter"] / 2)
+
+
+BUCKETS = [("grip front < 5.5 cm", lambda r: _grip_front_cm(r) < 5.5),
+           ("grip front 5.5-9.5 cm", lambda r: 5.5 <= _grip_front_cm(r) <= 9.5),
+           ("grip front > 9.5 cm", lambda r: _grip_front_cm(r) > 9.5),
+           ("procedural lever", lambda r: r["handle"] == "lever"),
+           ("mesh handle", lambda r: r["handle"] == "mesh"),
+           ("distance < 0.8 m", lambda r: r["distance_m"] < 0.8),
+           ("distance >= 0.8 m", lambda r: r["distance_m"] >= 0.8),
+           ("view angle > 25 deg", lambda r: r["view_angle_deg"] > 25)]
+
+
+def breakdown(rows: list[dict], method: str) -> dict[str, dict]:
+    """Detection rate per kind of view: where a method fails, by door parameter."""
+    out = {}
+    judged = [r for r in rows if r["kind"] in ("plain", "hand")]
+    for name, pred in BUCKETS:
+        sel = [r for r in judged if pred(r)]
+        hits = sum(r["methods"][method]["status"] == "ok" and
+                   r["methods"][method]["position_mm"] <= DETECT_MM for r in sel)
+        out[name] = {"views": len(sel), "detection_rate": hits / len(sel) if sel else None}
+    return out
+
+
 def table(summaries: dict[str, dict]) -> str:
     keys = ["detection_rate", "false_positive_rate", "position_error_mm_median", "position_error_mm_p95",
             "axis_error_deg_median", "normal_error_deg_median", "hand_occlusion_error_mm_median",
@@ -355,6 +385,10 @@ def table(summaries: dict[str, dict]) -> str:
             cells += f"{_fmt(v) + mark:>12s}"
         lines.append(f"{key:34s}{cells}{(tgt[0] + ' ' + _fmt(tgt[1])) if tgt else '':>12s}")
     s0 = next(iter(summaries.values()))
+    lines.append("detection rate by view:")
+    for b in s0["by_view"]:
+        cells = "".join(f"{_fmt(summaries[n]['by_view'][b]['detection_rate']):>12s}" for n in names)
+        lines.append(f"  {b:32s}{cells}{'n=' + str(s0['by_view'][b]['views']):>12s}")
     lines.append(f"views: {s0['views']} ({s0['views_with_handle']} with a handle, {s0['views_with_hand']} of them "
                  f"with the hand, {s0['views_without_handle']} without, {s0['views_partial']} cut by the border)")
     for n, s in summaries.items():
@@ -375,11 +409,18 @@ def run_perception_eval(args) -> int:
     views = [sample_view(args.seed, i, mesh_dirs, args.only) for i in range(args.views)]
     with tqdm(total=len(views), desc="perception views", unit="view", file=sys.stderr) as bar:
         rows = run_views(views, methods, args.noise == "sr300", args.frames, progress=lambda r: bar.update(1))
-    summaries = {m: summarize(rows, m) for m in methods}
+    summaries = {m: {**summarize(rows, m), "by_view": breakdown(rows, m)} for m in methods}
     print(table(summaries))
     out = Path(args.json)
     out.parent.mkdir(parents=True, exist_ok=True)
-    primary = summaries[methods[0]]
+    primary = dict(summaries[methods[0]])
+    if "seed" in summaries and "ours" in summaries:  # the same frames: ratios are fair
+        o, b = summaries["ours"], summaries["seed"]
+        primary["hz_ratio_vs_seed"] = o["hz_median"] / b["hz_median"] if o["hz_median"] and b["hz_median"] else None
+        primary["position_error_ratio_vs_seed"] = (o["position_error_mm_median"] / b["position_error_mm_median"]
+                                                   if b["position_error_mm_median"] else None)
+        print(f"ours vs seed on the same frames: {primary['hz_ratio_vs_seed']:.1f}x the rate, "
+              f"{primary['position_error_ratio_vs_seed']:.2f}x the median position error")
     doc = {**primary, "seed": args.seed, "noise": args.noise, "frames_per_view": args.frames,
            "mesh_handles": [str(d) for d in mesh_dirs],
            "methods": summaries, "per_view": [{k: v for k, v in r.items() if not k.startswith("_")} for r in rows]}

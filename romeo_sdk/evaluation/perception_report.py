@@ -31,14 +31,17 @@ def write_report(rows: list[dict], methods: list[str], summaries: dict, path: Pa
         ax.set_xlabel(f"clipped at {cap}")
         ax.legend()
     ax = fig.add_subplot(gs[0, 3])
-    for m in methods:
-        xs = [r["distance_m"] for r in rows if r["methods"][m].get("position_mm") is not None]
-        ys = [min(r["methods"][m]["position_mm"], 60) for r in rows if r["methods"][m].get("position_mm") is not None]
-        ax.scatter(xs, ys, s=10, alpha=0.6, color=colours.get(m), label=m)
-    ax.set_xlabel("distance to handle (m)")
-    ax.set_ylabel("position error (mm, clipped 60)")
-    ax.set_title("error vs distance")
-    ax.legend()
+    names = list(summaries[methods[0]]["by_view"])
+    width = 0.8 / len(methods)
+    for i, m in enumerate(methods):
+        rates = [summaries[m]["by_view"][b]["detection_rate"] or 0.0 for b in names]
+        ax.barh(np.arange(len(names)) + i * width, rates, height=width, color=colours.get(m), label=m)
+    ax.set_yticks(np.arange(len(names)) + width * (len(methods) - 1) / 2)
+    ax.set_yticklabels(names, fontsize=8)
+    ax.invert_yaxis()
+    ax.set_xlim(0, 1)
+    ax.set_title("detection rate by view")
+    ax.legend(fontsize=8)
     # overlays: the worst, a hand view, the best, a no-handle view... for the first method
     m0 = methods[0]
     judged = [r for r in rows if r["kind"] in ("plain", "hand")]
@@ -60,8 +63,10 @@ def write_report(rows: list[dict], methods: list[str], summaries: dict, path: Pa
         ax.set_title(f"{label}: view {r['index']} {r['handle']} {r['distance_m']:.2f} m - {m0}: {err}", fontsize=9)
         ax.axis("off")
     s = summaries[m0]
-    fig.suptitle(f"handle localization ({m0}): detection {s['detection_rate']}, "
-                 f"median error {s['position_error_mm_median']} mm; white cross = truth, ring = estimate")
+    det = "n/a" if s["detection_rate"] is None else f"{s['detection_rate']:.3f}"
+    med = "n/a" if s["position_error_mm_median"] is None else f"{s['position_error_mm_median']:.1f} mm"
+    fig.suptitle(f"handle localization ({m0}): detection rate {det}, median axis-point error {med}; "
+                 "white cross = truth, ring = estimate")
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path)

@@ -7,6 +7,7 @@ no point cloud, no k-d tree. Everything downstream works on such maps.
 
 from __future__ import annotations
 
+import warnings
 from functools import lru_cache
 
 import numpy as np
@@ -54,6 +55,12 @@ def check_frame(frame: RGBDFrame) -> np.ndarray:
                 f"depth must be metres as floats (NaN = invalid), got {depth.dtype}; "
                 "convert 16UC1 millimetres with depth.astype(np.float32) / 1000 and 0 -> NaN")
         depth = depth.astype(np.float32)
+    # zero, negative or infinite ranges are invalid returns, as NaN is (checked cheaply first)
+    with np.errstate(invalid="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN frames are legitimate input
+        lo, hi = np.nanmin(depth), np.nanmax(depth)
+    if lo <= 0 or hi == np.inf:
+        depth = np.where((depth > 0) & (depth < np.inf), depth, np.float32(np.nan)).astype(np.float32)
     return depth
 
 

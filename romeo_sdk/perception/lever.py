@@ -35,6 +35,7 @@ class LeverLimits:
     width_max: float = 0.05  # m, a grip (or its hub) is narrower than this
     elongation_min: float = 2.2  # major extent over grip width
     min_points: int = 25  # full-resolution pixels
+    height_spread: float = 0.025  # m, of the heights along the grip's middle
 
 
 @dataclass
@@ -119,6 +120,11 @@ def fit_lever(P: np.ndarray, H: np.ndarray, plane: DoorPlane, k: CameraIntrinsic
     if axis_hint is None and extent / max(width, 1e-3) < limits.elongation_min:
         return f"not elongated ({extent / max(width, 1e-3):.1f}:1)"
     r = float(np.clip(width / 2, 0.004, 0.025))
+    # a grip runs parallel to the door: along its middle the heights span about its diameter,
+    # where a strip of floor or a slanted board in the band spans the whole band
+    spread = _q(H[mid], 90) - _q(H[mid], 10)
+    if spread > max(limits.height_spread, 3 * r):
+        return f"not parallel to the door (heights spread {100 * spread:.1f} cm)"
     # push the visible points back onto the grip axis
     t_mid = float(np.median(tp[mid]))
     dl = np.clip(tp - t_mid, -r, r)

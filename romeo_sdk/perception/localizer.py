@@ -221,6 +221,9 @@ class HandleLocalizer:
         P = Pw[rows, cols].astype(np.float64)
         H = plane.height(P)
         rows, cols = rows * st + V0, cols * st + U0
+        if gate is None and (rows.min() <= 1 or cols.min() <= 1 or rows.max() >= k.height - 2 or
+                             cols.max() >= k.width - 2):
+            return "cut by the image border"  # its ends are not seen: no length, no axis end
         # the door behind: the ring around the candidate should be door plane (or a rose)
         ring = cv2.dilate(inside.astype(np.uint8), np.ones((9, 9), np.uint8)) > 0
         ring &= ~(cv2.dilate(inside.astype(np.uint8), np.ones((3, 3), np.uint8)) > 0)

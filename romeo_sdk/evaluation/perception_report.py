@@ -58,7 +58,8 @@ def write_report(rows: list[dict], methods: list[str], summaries: dict, path: Pa
         f = r["_frame"]
         res = r["methods"][m0]
         T_est = np.array(res["T_camera_handle"]) if res["T_camera_handle"] is not None else None
-        ax.imshow(draw_estimate(f.rgb, f.intrinsics, T_est, np.array(r["T_camera_handle_true"])))
+        T_true = None if r["handle"] == "none" else np.array(r["T_camera_handle_true"])  # a bare door
+        ax.imshow(draw_estimate(f.rgb, f.intrinsics, T_est, T_true))
         err = f"{res['position_mm']:.1f} mm" if res.get("position_mm") is not None else res["status"]
         ax.set_title(f"{label}: view {r['index']} {r['handle']} {r['distance_m']:.2f} m - {m0}: {err}", fontsize=9)
         ax.axis("off")

@@ -90,3 +90,37 @@ def pose_to_T(pos: Sequence[float], quat_xyzw: Sequence[float]) -> np.ndarray:
 
 def T_to_pose(T: np.ndarray) -> tuple[list[float], list[float]]:
     return T[:3, 3].tolist(), R_to_quat(T[:3, :3]).tolist()
+
+
+def so3_exp(w: Sequence[float] | np.ndarray) -> np.ndarray:
+    """Rotation matrix of an axis-angle vector (Rodrigues)."""
+    w = np.asarray(w, dtype=float)
+    th = float(np.linalg.norm(w))
+    if th < 1e-12:
+        return np.eye(3)
+    k = w / th
+    K = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
+    return np.eye(3) + np.sin(th) * K + (1 - np.cos(th)) * (K @ K)
+
+
+def so3_log(R: np.ndarray) -> np.ndarray:
+    """Axis-angle vector of a rotation matrix, stable near 0 and near pi."""
+    c = (np.trace(R) - 1.0) / 2.0
+    th = float(np.arccos(np.clip(c, -1.0, 1.0)))
+    if th < 1e-9:
+        return np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]]) / 2.0
+    if np.pi - th < 1e-6:
+        # axis from the symmetric part: R = 2kk^T - I at pi
+        k = np.sqrt(np.maximum((np.diag(R) + 1.0) / 2.0, 0.0))
+        i = int(np.argmax(k))
+        k[(i + 1) % 3] = np.copysign(k[(i + 1) % 3], R[i, (i + 1) % 3] + R[(i + 1) % 3, i])
+        k[(i + 2) % 3] = np.copysign(k[(i + 2) % 3], R[i, (i + 2) % 3] + R[(i + 2) % 3, i])
+        return th * k / np.linalg.norm(k)
+    w = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
+    return th * w / (2.0 * np.sin(th))
+
+
+def pose_error(T_a: np.ndarray, T_b: np.ndarray) -> tuple[float, float]:
+    """Distance (m) and rotation angle (rad) between two poses."""
+    return (float(np.linalg.norm(T_b[:3, 3] - T_a[:3, 3])),
+            float(np.linalg.norm(so3_log(T_a[:3, :3].T @ T_b[:3, :3]))))

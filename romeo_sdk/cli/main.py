@@ -164,6 +164,14 @@ def build_parser() -> argparse.ArgumentParser:
     bs.add_argument("--sim-seconds", type=float, default=5.0, help="length of the real-time-factor run")
     bs.add_argument("--json", help="write the figures here")
     bs.set_defaults(fn=cmd_bench)
+    bc = bsub.add_parser("control", help="whole-body QP solve time (PlaCo vs OSQP) and the control tick")
+    bc.add_argument("--backend", default="pybullet")
+    bc.add_argument("--profile", default="romeo")
+    bc.add_argument("--seed", type=int, default=0)
+    bc.add_argument("--solves", type=int, default=2000, help="QP solves per solver")
+    bc.add_argument("--ticks", type=int, default=500, help="control ticks on the backend")
+    bc.add_argument("--json", help="write the figures here")
+    bc.set_defaults(fn=cmd_bench_control)
 
     ep = sub.add_parser("eval", help="evaluations against simulator ground truth (print a table, write JSON + PNG)")
     esub = ep.add_subparsers(dest="eval", required=True)
@@ -181,6 +189,12 @@ def build_parser() -> argparse.ArgumentParser:
     pe.add_argument("--png", help="report image (default: next to the JSON)")
     pe.set_defaults(fn=cmd_eval_perception)
     return ap
+
+
+def cmd_bench_control(args: argparse.Namespace) -> int:
+    from romeo_sdk.bench_control import run_bench_control
+
+    return run_bench_control(args)
 
 
 def cmd_eval_perception(args: argparse.Namespace) -> int:

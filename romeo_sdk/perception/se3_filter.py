@@ -14,19 +14,13 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import cv2
 import numpy as np
 
+from romeo_sdk.geometry import so3_exp, so3_log
 from romeo_sdk.perception.estimate import Track
 
-
-def rotation_log(R: np.ndarray) -> np.ndarray:
-    """Axis-angle vector of a rotation matrix."""
-    return cv2.Rodrigues(np.ascontiguousarray(R, dtype=np.float64))[0].reshape(3)
-
-
-def rotation_exp(w: np.ndarray) -> np.ndarray:
-    return cv2.Rodrigues(np.asarray(w, dtype=np.float64).reshape(3, 1))[0]
+rotation_log = so3_log
+rotation_exp = so3_exp
 
 
 def rotation_angle(R_a: np.ndarray, R_b: np.ndarray) -> float:

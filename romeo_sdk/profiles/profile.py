@@ -35,6 +35,20 @@ class ControlSpec:
 
 
 @dataclass(frozen=True)
+class WholeBodySpec:
+    """What the whole-body QP must keep clear of: collision pairs and the support polygon."""
+
+    self_collision_links: tuple[str, ...] = ()  # moving links checked ...
+    self_collision_against: tuple[str, ...] = ()  # ... against these
+    self_collision_margin: float = 0.01  # m kept between them
+    self_collision_trigger: float = 0.05  # m at which the constraint starts acting
+    support_frames: tuple[str, ...] = ()  # sole frames
+    foot_polygon: tuple[tuple[float, float], ...] = ()  # xy corners in each sole frame
+    com_margin: float = 0.02  # m inside the support polygon
+    gaze_frame: str = ""  # a camera frame whose z axis the gaze task points
+
+
+@dataclass(frozen=True)
 class ArmSpec:
     name: str
     joints: tuple[str, ...]
@@ -95,6 +109,7 @@ class RobotProfile:
     heads: dict[str, HeadSpec]
     cameras: dict[str, CameraSpec]
     postures: dict[str, dict[str, float]] = field(default_factory=dict)
+    whole_body: WholeBodySpec = field(default_factory=WholeBodySpec)
     source: str = ""
 
     def posture(self, name: str, joints: tuple[str, ...]) -> dict[str, float]:
@@ -150,6 +165,14 @@ def parse_profile(data: dict[str, Any], source: str = "<dict>") -> RobotProfile:
             )
             for n, k in data.get("cameras", {}).items()
         }
+        wb = data.get("whole_body", {})
+        whole_body = WholeBodySpec(
+            tuple(wb.get("self_collision_links", ())), tuple(wb.get("self_collision_against", ())),
+            float(wb.get("self_collision_margin", 0.01)), float(wb.get("self_collision_trigger", 0.05)),
+            tuple(wb.get("support_frames", ())),
+            tuple((float(x), float(y)) for x, y in wb.get("foot_polygon", ())),
+            float(wb.get("com_margin", 0.02)), str(wb.get("gaze_frame", "")),
+        )
         return RobotProfile(
             name=_req(data, "name", source),
             model=ModelSpec(m["distribution"], m["urdf"], m["base_link"], m["floor_frame"],
@@ -159,7 +182,7 @@ def parse_profile(data: dict[str, Any], source: str = "<dict>") -> RobotProfile:
             arms=arms, grippers=grippers, heads=heads, cameras=cameras,
             postures={k: {j: float(v) for j, v in p.items()}
                       for k, p in data.get("postures", {}).items()},
-            source=source,
+            whole_body=whole_body, source=source,
         )
     except KeyError as e:
         raise ProfileError(f"profile {source}: missing key {e}") from None

@@ -1,5 +1,6 @@
 """The PyBullet backend: ``pybullet`` or ``pybullet?gui=1`` (options: ``noise=0``,
-``physics_hz=200``, ``joint_offsets=...`` later).
+``physics_hz=200``, ``joint_offsets=1`` for a seeded per-joint encoder bias of up to
+2 deg, or ``joint_offsets=<deg>``).
 
 Robot. ROMEO from the profile's URDF (light render meshes, original collision
 meshes), fixed-base, lifted so its sole touches the floor, placed relative to
@@ -24,10 +25,7 @@ same joint trajectory, bit for bit.
 
 from __future__ import annotations
 
-import contextlib
-import os
-import sys
-from collections.abc import Iterator, Sequence
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -47,6 +45,7 @@ from romeo_sdk.interfaces.clock import Clock
 from romeo_sdk.interfaces.ground_truth import GroundTruth
 from romeo_sdk.interfaces.joints import JointState
 from romeo_sdk.parts.camera import T_frame_optical, intrinsics_for
+from romeo_sdk.quiet import quiet_stdout
 from romeo_sdk.world.door_spec import DoorSpec
 
 GRASP_CLOSE = 0.5  # aperture below which a closing hand may grasp
@@ -55,29 +54,6 @@ POSITION_GAIN = 0.3
 MIN_MOTOR_FORCE = 2.0  # N m, for joints whose URDF effort is 0 (fingers)
 RENDER_NEAR_FAR = 0.05  # the render near plane; the sensor's min range clips later
 DEFAULT_LIGHT = {"direction": (1.0, -0.6, 2.0), "ambient": 0.6, "diffuse": 0.35, "specular": 0.05}
-
-
-@contextlib.contextmanager
-def _quiet_stdout(enabled: bool = True) -> Iterator[None]:
-    """Silence what the PyBullet C library prints on import and connect ("argv[0]=", build
-    time): it lands between a CLI's progress bars and its results. Python output is unaffected."""
-    if not enabled:
-        yield
-        return
-    sys.stdout.flush()
-    try:
-        fd = sys.stdout.fileno()
-    except (AttributeError, OSError, ValueError):  # no real stdout (captured, redirected)
-        yield
-        return
-    saved = os.dup(fd)
-    try:
-        with open(os.devnull, "w") as null:
-            os.dup2(null.fileno(), fd)
-            yield
-    finally:
-        os.dup2(saved, fd)
-        os.close(saved)
 
 
 class SimClock(Clock):
@@ -144,6 +120,16 @@ class PyBulletHardware(Hardware):
         self.spec = spec.validate()
         self.gui = uri.flag("gui")
         self.noise = uri.flag("noise", True)
+        # joint-offset error model: encoders read the true angle plus a seeded per-joint bias,
+        # so forward kinematics misses the true hand pose, as on ROMEO's cable-driven joints
+        raw = uri.query.get("joint_offsets", "0")
+        try:
+            self.offset_deg = 2.0 if raw.lower() in ("1", "true", "yes", "on") else float(raw)
+        except ValueError:
+            raise CommandError(f"joint_offsets must be 1 (= 2 deg) or a bound in degrees, got {raw!r}") from None
+        if not 0.0 <= self.offset_deg <= 10.0:
+            raise CommandError(f"joint_offsets {self.offset_deg} deg outside 0-10")
+        self.bias: dict[str, float] = {}
         try:
             hz = float(uri.query.get("physics_hz", 200))
         except ValueError:
@@ -161,13 +147,13 @@ class PyBulletHardware(Hardware):
     # ----------------------------------------------------------- lifecycle
     def connect(self) -> None:
         try:
-            with _quiet_stdout():
+            with quiet_stdout():
                 import pybullet
                 from pybullet_utils.bullet_client import BulletClient
         except ImportError as e:  # pragma: no cover - depends on the install
             raise BackendUnavailableError(f"pybullet is not installed ({e}); run scripts/bootstrap.sh") from e
         self.pb = pybullet
-        with _quiet_stdout(not self.gui):
+        with quiet_stdout(not self.gui):
             p = self.p = BulletClient(connection_mode=pybullet.GUI if self.gui else pybullet.DIRECT)
         # 10 solver iterations: half the step cost of PyBullet's default 50, and
         # the position motors still track (the contract suite checks it)
@@ -180,6 +166,12 @@ class PyBulletHardware(Hardware):
         self.world = DoorWorld(p, self.spec)
         self._load_robot()
         self._render_cache: dict[str, tuple[int, RGBDFrame]] = {}
+        if self.offset_deg > 0:
+            rng = np.random.default_rng([self.options.seed or 0, 20260213])
+            hands = {g.joint for g in self.profile.grippers.values()}
+            for n in self.profile.controlled_joints():
+                if n not in hands:
+                    self.bias[n] = float(np.radians(rng.uniform(-self.offset_deg, self.offset_deg)))
 
     def disconnect(self) -> None:
         if self.p is not None:
@@ -322,8 +314,8 @@ class PyBulletHardware(Hardware):
         except KeyError as e:
             raise CommandError(f"unknown joint {e}; the model has {len(self.joint_index)} joints") from None
         st = self.p.getJointStates(self.robot, idx)
-        return JointState(tuple(names), np.array([s[0] for s in st]), np.array([s[1] for s in st]),
-                          self.clock.now())
+        q = np.array([s[0] + self.bias.get(n, 0.0) for s, n in zip(st, names, strict=True)])
+        return JointState(tuple(names), q, np.array([s[1] for s in st]), self.clock.now())
 
     def command_velocities(self, names: Sequence[str], velocities: np.ndarray) -> None:
         for n, v in zip(names, velocities, strict=True):
@@ -346,6 +338,7 @@ class PyBulletHardware(Hardware):
     def command_positions(self, names: Sequence[str], targets: np.ndarray, speeds: np.ndarray) -> None:
         p = self.p
         for n, q, s in zip(names, targets, speeds, strict=True):
+            q = float(q) - self.bias.get(n, 0.0)  # the joint servo works on the (biased) encoder
             self.v_cmd.pop(n, None)
             self.q_target[n] = float(q)
             p.setJointMotorControl2(self.robot, self.joint_index[n], p.POSITION_CONTROL, targetPosition=float(q),

@@ -1,0 +1,292 @@
+"""WholeBodyController: one PlaCo QP per tick for an arm chain plus its whole-body joints.
+
+Why one QP: the 2017 pseudo-inverse took every twist at face value, so near a
+singularity it asked for huge joint rates. Here the hand task is soft, and the
+limits are hard constraints of the same problem: joint limits (with the
+profile's margins), velocity limits at the tick's dt, self-collision distances
+(the profile's link pairs, as convex hulls), and the centre of mass inside the
+feet's support polygon. Near a singularity the task simply goes unmet.
+
+The controller owns a kinematic copy of the robot. Each tick it is set to the
+measured joint positions, the QP is solved, and the step it took is sent as
+velocities through the safe arm, so the safety layer still has the last word.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from romeo_sdk.errors import RomeoError
+from romeo_sdk.geometry import pose_error, so3_exp, so3_log
+from romeo_sdk.profiles.profile import RobotProfile
+from romeo_sdk.quiet import quiet_stdout
+
+_PLACO_LOCK_ENV = "ROS_PACKAGE_PATH"
+
+
+class ControlError(RomeoError):
+    """The controller could not be built or fed (unknown frame, bad target)."""
+
+
+@dataclass
+class ControllerConfig:
+    position_weight: float = 1.0
+    orientation_weight: float = 0.3  # per rad against per m: 1 deg ~ 5 mm
+    posture_weight: float = 1e-3  # pulls toward the posture it started in, only where the task leaves room
+    posture_rate: float = 0.02  # share of the posture error asked for per tick
+    max_linear_speed: float = 0.15  # m/s the hand target may move
+    max_angular_speed: float = 0.8  # rad/s
+    self_collision: bool = True
+    com_constraint: bool = True
+    gaze: bool = False  # also move the head to keep gaze_target centred
+
+
+@dataclass
+class ControlResult:
+    """One tick's answer. ``velocities`` follow ``joint_names``; all zero when not ok."""
+
+    ok: bool
+    joint_names: tuple[str, ...]
+    velocities: np.ndarray
+    head_targets: dict[str, float] = field(default_factory=dict)
+    position_error: float = 0.0  # m, hand to its goal after this step (model)
+    orientation_error: float = 0.0  # rad
+    limiting: list[str] = field(default_factory=list)  # constraints at their bound this tick
+    reason: str = ""
+    solve_s: float = 0.0
+
+
+class WholeBodyController:
+    """``step_pose`` / ``step_twist`` once per tick; ``q`` must be the measured joint positions."""
+
+    def __init__(self, profile: RobotProfile, model, arm: str | None = None,
+                 config: ControllerConfig | None = None, dt: float | None = None) -> None:
+        import placo
+
+        self.profile = profile
+        self.config = config or ControllerConfig()
+        self.arm = profile.arms[arm or next(iter(profile.arms))]
+        self.dt = dt or profile.control.tick
+        os.environ.setdefault(_PLACO_LOCK_ENV, str(model.package_dir))  # placo finds package:// meshes here
+        with quiet_stdout():  # placo lists the link pairs touching in the neutral pose
+            self.robot = placo.RobotWrapper(str(model.urdf_path))
+        self.joint_names = (*self.arm.joints, *self.arm.whole_body_joints)
+        self.head_joints = next(iter(profile.heads.values())).joints[:2] if profile.heads else ()
+        c = profile.control
+        lo, hi, vel = model.limits(self.joint_names + tuple(self.head_joints))
+        self.lower = lo + c.position_margin
+        self.upper = hi - c.position_margin
+        self.vmax = vel * c.velocity_scale
+        for i, n in enumerate(self.joint_names + tuple(self.head_joints)):
+            self.robot.set_joint_limits(n, self.lower[i], self.upper[i])
+            self.robot.set_velocity_limit(n, self.vmax[i])
+        for n, v in profile.postures.get("rest", {}).items():
+            if n in self.robot.joint_names():
+                self.robot.set_joint(n, v)
+        self.robot.update_kinematics()
+        self._pairs = self._setup_collisions()
+        self._build()
+
+    # ------------------------------------------------------------ set-up
+    def _setup_collisions(self) -> list[tuple[str, str]]:
+        import pinocchio as pin
+
+        wb = self.profile.whole_body
+        cm = self.robot.collision_model
+        names = [g.name for g in cm.geometryObjects]
+        cm.removeAllCollisionPairs()
+        pairs = []
+        if not self.config.self_collision:
+            return pairs
+        for a in wb.self_collision_links:
+            for b in wb.self_collision_against:
+                ia, ib = f"{a}_0", f"{b}_0"
+                if ia not in names or ib not in names:
+                    raise ControlError(f"profile self-collision link '{a if ia not in names else b}' "
+                                       "has no collision geometry in the URDF")
+                pairs.append((ia, ib))
+        for g in cm.geometryObjects:  # convex hulls: GJK distances in microseconds, not BVH meshes
+            if any(g.name in p for p in pairs):
+                g.geometry.buildConvexRepresentation(False)
+                g.geometry = g.geometry.convex
+        for ia, ib in pairs:
+            cm.addCollisionPair(pin.CollisionPair(names.index(ia), names.index(ib)))
+        return pairs
+
+    def _build(self) -> None:
+        import placo
+
+        cfg, r = self.config, self.robot
+        s = self.solver = placo.KinematicsSolver(r)
+        s.mask_fbase(True)
+        active = set(self.joint_names) | (set(self.head_joints) if cfg.gaze else set())
+        for j in r.joint_names():
+            if j not in active:
+                s.mask_dof(j)
+        s.enable_joint_limits(True)
+        s.enable_velocity_limits(True)
+        s.dt = self.dt
+        T = r.get_T_world_frame(self.arm.tip_frame)
+        self.hand = s.add_frame_task(self.arm.tip_frame, T)
+        self.hand.configure("hand", "soft", cfg.position_weight, cfg.orientation_weight)
+        self.posture = s.add_joints_task()
+        self.q_ref = {j: r.get_joint(j) for j in self.joint_names}
+        self.posture.set_joints(dict(self.q_ref))
+        self.posture.configure("posture", "soft", cfg.posture_weight)
+        s.add_regularization_task(1e-6)
+        self.collisions = None
+        if self._pairs:
+            wb = self.profile.whole_body
+            self.collisions = s.add_avoid_self_collisions_constraint()
+            self.collisions.self_collisions_margin = wb.self_collision_margin
+            self.collisions.self_collisions_trigger = wb.self_collision_trigger
+            self.collisions.configure("self_collision", "hard")
+        self.com = None
+        wb = self.profile.whole_body
+        if cfg.com_constraint and wb.support_frames and wb.foot_polygon:
+            self.support = self._support_polygon()
+            self.com = s.add_com_polygon_constraint(self.support, wb.com_margin)
+            self.com.configure("com_in_support", "hard")
+        self.gaze_task = None
+        if cfg.gaze and wb.gaze_frame:
+            self.gaze_task = s.add_axisalign_task(wb.gaze_frame, np.array([0.0, 0.0, 1.0]),
+                                                  np.array([1.0, 0.0, 0.0]))
+            self.gaze_task.configure("gaze", "soft", 0.1)
+
+    def _support_polygon(self) -> np.ndarray:
+        """Convex hull (clockwise, base xy) of the feet's corners."""
+        import cv2
+
+        wb, r = self.profile.whole_body, self.robot
+        pts = []
+        for f in wb.support_frames:
+            T = r.get_T_world_frame(f)
+            for x, y in wb.foot_polygon:
+                pts.append((T[:3, :3] @ [x, y, 0.0] + T[:3, 3])[:2])
+        hull = cv2.convexHull(np.array(pts, np.float32)).reshape(-1, 2).astype(float)
+        area = 0.5 * np.sum(hull[:, 0] * np.roll(hull[:, 1], -1) - np.roll(hull[:, 0], -1) * hull[:, 1])
+        return hull if area < 0 else hull[::-1]  # placo wants it clockwise
+
+    # ------------------------------------------------------------ state
+    def set_state(self, q: dict[str, float] | np.ndarray, head: dict[str, float] | None = None) -> None:
+        """Seat the model at the measured joint positions (arm order, or a name mapping)."""
+        r = self.robot
+        if not isinstance(q, dict):
+            q = dict(zip(self.joint_names, np.asarray(q, float), strict=True))
+        for n, v in {**q, **(head or {})}.items():
+            if not math.isfinite(v):
+                raise ControlError(f"joint {n} measured as {v}")
+            r.set_joint(n, float(v))
+        r.update_kinematics()
+
+    def T_base_tip(self) -> np.ndarray:
+        return self.robot.get_T_world_frame(self.arm.tip_frame).copy()
+
+    def T_base(self, frame: str) -> np.ndarray:
+        return self.robot.get_T_world_frame(frame).copy()
+
+    def reset_posture(self, q: dict[str, float] | None = None) -> None:
+        """Regularise toward ``q`` (default: the current configuration) from now on."""
+        self.q_ref = dict(q) if q is not None else {j: self.robot.get_joint(j) for j in self.joint_names}
+
+    # ------------------------------------------------------------ solving
+    def step_twist(self, twist: np.ndarray, gaze_target: np.ndarray | None = None) -> ControlResult:
+        """Move the hand by a twist (base frame: linear m/s at the hand, angular rad/s) for one tick."""
+        twist = np.asarray(twist, float)
+        if twist.shape != (6,) or not np.all(np.isfinite(twist)):
+            raise ControlError(f"a twist is 6 finite numbers, got {twist}")
+        T = self.T_base_tip()
+        goal = T.copy()
+        goal[:3, 3] += twist[:3] * self.dt
+        goal[:3, :3] = so3_exp(twist[3:] * self.dt) @ T[:3, :3]
+        return self._solve(goal, goal, gaze_target)
+
+    def step_pose(self, T_goal: np.ndarray, gaze_target: np.ndarray | None = None) -> ControlResult:
+        """Move the hand toward ``T_goal`` (base frame), no faster than the configured speeds."""
+        T_goal = np.asarray(T_goal, float)
+        if T_goal.shape != (4, 4) or not np.all(np.isfinite(T_goal)):
+            raise ControlError("a goal pose is a finite 4x4 transform")
+        T = self.T_base_tip()
+        dp = T_goal[:3, 3] - T[:3, 3]
+        w = so3_log(T_goal[:3, :3] @ T[:3, :3].T)
+        cfg = self.config
+        s = min(1.0, cfg.max_linear_speed * self.dt / max(np.linalg.norm(dp), 1e-12),
+                cfg.max_angular_speed * self.dt / max(np.linalg.norm(w), 1e-12))
+        step = T.copy()
+        step[:3, 3] += s * dp
+        step[:3, :3] = so3_exp(s * w) @ T[:3, :3]
+        return self._solve(step, T_goal, gaze_target)
+
+    def _solve(self, T_step: np.ndarray, T_goal: np.ndarray, gaze_target) -> ControlResult:
+        import time
+
+        r = self.robot
+        names = self.joint_names
+        q0 = np.array([r.get_joint(n) for n in names])
+        h0 = {n: r.get_joint(n) for n in self.head_joints}
+        self.hand.T_world_frame = T_step
+        # the posture pull is rate-limited like the hand target: asked for in full every tick,
+        # it would outweigh a hand that only moves a millimetre per tick
+        self.posture.set_joints({n: q + self.config.posture_rate * (self.q_ref[n] - q)
+                                 for n, q in zip(names, q0, strict=True)})
+        if self.gaze_task is not None and gaze_target is not None:
+            cam = r.get_T_world_frame(self.profile.whole_body.gaze_frame)[:3, 3]
+            d = np.asarray(gaze_target, float) - cam
+            self.gaze_task.targetaxis_world = d / max(np.linalg.norm(d), 1e-9)
+        t0 = time.perf_counter()
+        try:
+            self.solver.solve(True)
+        except RuntimeError as e:  # placo's QPError: the hard constraints cannot all hold
+            self.set_state(dict(zip(names, q0, strict=True)), h0)
+            return ControlResult(False, names, np.zeros(len(names)), reason=f"QP infeasible: {e}; "
+                                 f"active constraints: {', '.join(self._active(q0)) or 'none found'}",
+                                 solve_s=time.perf_counter() - t0)
+        dt_solve = time.perf_counter() - t0
+        r.update_kinematics()
+        q1 = np.array([r.get_joint(n) for n in names])
+        v = (q1 - q0) / self.dt
+        # the QP's own bounds, enforced again: rounding must not cross a limit
+        v = np.clip(v, -self.vmax[:len(names)], self.vmax[:len(names)])
+        v = np.clip(v, (self.lower[:len(names)] - q0) / self.dt, (self.upper[:len(names)] - q0) / self.dt)
+        head = {n: r.get_joint(n) for n in self.head_joints} if self.gaze_task is not None else {}
+        pe, oe = pose_error(self.T_base_tip(), T_goal)
+        res = ControlResult(True, names, v, head, pe, oe, self._active(q1, v), solve_s=dt_solve)
+        # leave the model where it was measured; the next tick re-seats it anyway
+        self.set_state(dict(zip(names, q0, strict=True)), h0)
+        return res
+
+    def _active(self, q: np.ndarray, v: np.ndarray | None = None) -> list[str]:
+        """Constraints at their bound: joint limits, joint speeds, collision pairs, the CoM."""
+        out = []
+        for i, name in enumerate(self.joint_names):
+            if q[i] <= self.lower[i] + 1e-3 or q[i] >= self.upper[i] - 1e-3:
+                out.append(f"{name} at its position limit")
+            elif v is not None and abs(v[i]) >= self.vmax[i] * 0.999:
+                out.append(f"{name} at its velocity limit")
+        if self.collisions is not None:
+            for d in self.robot.distances():
+                if d.min_distance <= self.profile.whole_body.self_collision_margin + 0.002:
+                    cm = self.robot.collision_model.geometryObjects
+                    out.append(f"self-collision {cm[d.objA].name[:-2]}/{cm[d.objB].name[:-2]} "
+                               f"at {1000 * d.min_distance:.0f} mm")
+        if self.com is not None:
+            c = self.robot.com_world()[:2]
+            if _inside_distance(self.support, c) <= self.profile.whole_body.com_margin + 1e-3:
+                out.append("centre of mass at the support polygon's margin")
+        return out
+
+
+def _inside_distance(poly: np.ndarray, p: np.ndarray) -> float:
+    """Distance from p to the boundary of a convex polygon, either winding (negative outside)."""
+    area = np.sum(poly[:, 0] * np.roll(poly[:, 1], -1) - np.roll(poly[:, 0], -1) * poly[:, 1])
+    sign = 1.0 if area > 0 else -1.0
+    d = np.inf
+    for a, b in zip(poly, np.roll(poly, -1, axis=0), strict=True):
+        e = b - a
+        nrm = sign * np.array([-e[1], e[0]]) / np.linalg.norm(e)  # inward
+        d = min(d, float((p - a) @ nrm))
+    return d

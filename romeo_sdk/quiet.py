@@ -14,21 +14,26 @@ from collections.abc import Iterator
 
 
 @contextlib.contextmanager
-def quiet_stdout(enabled: bool = True) -> Iterator[None]:
+def quiet_stdout(enabled: bool = True, stderr: bool = False) -> Iterator[None]:
+    """Send fd 1 (and fd 2 with ``stderr``) to /dev/null for the block."""
     if not enabled:
         yield
         return
-    sys.stdout.flush()
-    try:
-        fd = sys.stdout.fileno()
-    except (AttributeError, OSError, ValueError):  # no real stdout (captured, redirected)
-        yield
-        return
-    saved = os.dup(fd)
+    streams = [sys.stdout] + ([sys.stderr] if stderr else [])
+    fds = []
+    for s in streams:
+        s.flush()
+        try:
+            fds.append(s.fileno())
+        except (AttributeError, OSError, ValueError):  # no real stream (captured, redirected)
+            pass
+    saved = [os.dup(fd) for fd in fds]
     try:
         with open(os.devnull, "w") as null:
-            os.dup2(null.fileno(), fd)
+            for fd in fds:
+                os.dup2(null.fileno(), fd)
             yield
     finally:
-        os.dup2(saved, fd)
-        os.close(saved)
+        for fd, sv in zip(fds, saved, strict=True):
+            os.dup2(sv, fd)
+            os.close(sv)

@@ -188,6 +188,14 @@ def build_parser() -> argparse.ArgumentParser:
     pe.add_argument("--json", default="out/eval_perception.json", help="write the figures here")
     pe.add_argument("--png", help="report image (default: next to the JSON)")
     pe.set_defaults(fn=cmd_eval_perception)
+    se = esub.add_parser("servo", help="PBVS convergence from random starts to random handle offsets")
+    se.add_argument("--starts", type=int, default=50)
+    se.add_argument("--seed", type=int, default=0)
+    se.add_argument("--timeout", type=float, default=5.0, help="simulated seconds per run")
+    se.add_argument("--gain", type=float, nargs=3, default=[1.5, 0.12, 8.0], metavar=("L0", "LINF", "SLOPE"),
+                    help="adaptive gain lambda(0), lambda(inf), lambda'(0) (default: 2017's 1.5 0.12 8)")
+    se.add_argument("--json", default="out/eval_servo.json")
+    se.set_defaults(fn=cmd_eval_servo)
     return ap
 
 
@@ -195,6 +203,12 @@ def cmd_bench_control(args: argparse.Namespace) -> int:
     from romeo_sdk.bench_control import run_bench_control
 
     return run_bench_control(args)
+
+
+def cmd_eval_servo(args: argparse.Namespace) -> int:
+    from romeo_sdk.evaluation.servo_eval import run_servo_eval
+
+    return run_servo_eval(args)
 
 
 def cmd_eval_perception(args: argparse.Namespace) -> int:

@@ -84,7 +84,7 @@ class ArmLoop:
             if pe <= tol_pos and oe <= tol_rot:
                 self.arm.stop()
                 return MoveReport("reached", now - t0, pe, oe)
-            if pe + 0.1 * oe < best - 1e-4:
+            if best == math.inf or pe + 0.1 * oe < best - max(1e-5, 0.02 * best):  # progress: 2% of what is left
                 best, best_t = pe + 0.1 * oe, now
             if now - best_t > stall_s:
                 self.arm.stop()

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from romeo_sdk.control.motion import ArmLoop, MoveReport
-from romeo_sdk.geometry import inv_T, pose_error, so3_log
+from romeo_sdk.geometry import pose_error, so3_log
 
 
 @dataclass(frozen=True)
@@ -84,7 +84,7 @@ def servo(loop: ArmLoop, goal: Callable[[], np.ndarray] | np.ndarray, cfg: PBVSC
         if pe <= cfg.tol_position and oe <= cfg.tol_rotation:
             loop.arm.stop()
             return MoveReport("reached", now - t0, pe, oe)
-        if pe + 0.05 * oe < best - 2e-4:
+        if best == math.inf or pe + 0.05 * oe < best - max(1e-5, 0.02 * best):  # progress: 2% of what is left
             best, best_t = pe + 0.05 * oe, now
         if now - best_t > cfg.stall_s:
             loop.arm.stop()

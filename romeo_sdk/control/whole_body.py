@@ -36,7 +36,7 @@ class ControlError(RomeoError):
 class ControllerConfig:
     position_weight: float = 1.0
     orientation_weight: float = 0.3  # per rad against per m: 1 deg ~ 5 mm
-    posture_weight: float = 1e-3  # pulls toward the posture it started in, only where the task leaves room
+    posture_weight: float = 1e-9  # pulls toward a reference posture, only where the hand task leaves room
     posture_rate: float = 0.02  # share of the posture error asked for per tick
     max_linear_speed: float = 0.15  # m/s the hand target may move
     max_angular_speed: float = 0.8  # rad/s
@@ -72,7 +72,7 @@ class WholeBodyController:
         self.arm = profile.arms[arm or next(iter(profile.arms))]
         self.dt = dt or profile.control.tick
         os.environ.setdefault(_PLACO_LOCK_ENV, str(model.package_dir))  # placo finds package:// meshes here
-        with quiet_stdout():  # placo lists the link pairs touching in the neutral pose
+        with quiet_stdout(stderr=True):  # placo lists the link pairs touching in the neutral pose
             self.robot = placo.RobotWrapper(str(model.urdf_path))
         self.joint_names = (*self.arm.joints, *self.arm.whole_body_joints)
         self.head_joints = next(iter(profile.heads.values())).joints[:2] if profile.heads else ()
@@ -137,7 +137,7 @@ class WholeBodyController:
         self.q_ref = {j: r.get_joint(j) for j in self.joint_names}
         self.posture.set_joints(dict(self.q_ref))
         self.posture.configure("posture", "soft", cfg.posture_weight)
-        s.add_regularization_task(1e-6)
+        s.add_regularization_task(1e-9)
         self.collisions = None
         if self._pairs:
             wb = self.profile.whole_body
@@ -226,8 +226,14 @@ class WholeBodyController:
 
         r = self.robot
         names = self.joint_names
-        q0 = np.array([r.get_joint(n) for n in names])
+        q_meas = np.array([r.get_joint(n) for n in names])
         h0 = {n: r.get_joint(n) for n in self.head_joints}
+        # a joint measured a hair past its (margined) bound would make the limit rows
+        # infeasible: solve from the clamped state; the step back is part of the answer
+        nj = len(names)
+        q0 = np.clip(q_meas, self.lower[:nj], self.upper[:nj])
+        if np.any(q0 != q_meas):
+            self.set_state(dict(zip(names, q0, strict=True)), h0)
         self.hand.T_world_frame = T_step
         # the posture pull is rate-limited like the hand target: asked for in full every tick,
         # it would outweigh a hand that only moves a millimetre per tick
@@ -241,22 +247,23 @@ class WholeBodyController:
         try:
             self.solver.solve(True)
         except RuntimeError as e:  # placo's QPError: the hard constraints cannot all hold
-            self.set_state(dict(zip(names, q0, strict=True)), h0)
+            self.set_state(dict(zip(names, q_meas, strict=True)), h0)
             return ControlResult(False, names, np.zeros(len(names)), reason=f"QP infeasible: {e}; "
                                  f"active constraints: {', '.join(self._active(q0)) or 'none found'}",
                                  solve_s=time.perf_counter() - t0)
         dt_solve = time.perf_counter() - t0
         r.update_kinematics()
         q1 = np.array([r.get_joint(n) for n in names])
-        v = (q1 - q0) / self.dt
-        # the QP's own bounds, enforced again: rounding must not cross a limit
-        v = np.clip(v, -self.vmax[:len(names)], self.vmax[:len(names)])
-        v = np.clip(v, (self.lower[:len(names)] - q0) / self.dt, (self.upper[:len(names)] - q0) / self.dt)
+        v = (q1 - q_meas) / self.dt
+        # the QP's own bounds, enforced again (position first, then speed, which wins): rounding
+        # must not cross a limit, and a joint found past one returns no faster than allowed
+        v = np.clip(v, (self.lower[:nj] - q_meas) / self.dt, (self.upper[:nj] - q_meas) / self.dt)
+        v = np.clip(v, -self.vmax[:nj], self.vmax[:nj])
         head = {n: r.get_joint(n) for n in self.head_joints} if self.gaze_task is not None else {}
         pe, oe = pose_error(self.T_base_tip(), T_goal)
         res = ControlResult(True, names, v, head, pe, oe, self._active(q1, v), solve_s=dt_solve)
         # leave the model where it was measured; the next tick re-seats it anyway
-        self.set_state(dict(zip(names, q0, strict=True)), h0)
+        self.set_state(dict(zip(names, q_meas, strict=True)), h0)
         return res
 
     def _active(self, q: np.ndarray, v: np.ndarray | None = None) -> list[str]:

@@ -49,6 +49,20 @@ class WholeBodySpec:
 
 
 @dataclass(frozen=True)
+class MarkerSpec:
+    """A fiducial on a link (the visual hand pose): an ArUco marker of ``size`` (the black
+    square's side, m) at ``xyz``/``rpy`` in ``frame``; its z axis faces out of the surface."""
+
+    name: str
+    frame: str
+    xyz: tuple[float, float, float]
+    rpy: tuple[float, float, float]
+    dictionary: str
+    id: int
+    size: float
+
+
+@dataclass(frozen=True)
 class ArmSpec:
     name: str
     joints: tuple[str, ...]
@@ -110,6 +124,7 @@ class RobotProfile:
     cameras: dict[str, CameraSpec]
     postures: dict[str, dict[str, float]] = field(default_factory=dict)
     whole_body: WholeBodySpec = field(default_factory=WholeBodySpec)
+    markers: dict[str, MarkerSpec] = field(default_factory=dict)
     source: str = ""
 
     def posture(self, name: str, joints: tuple[str, ...]) -> dict[str, float]:
@@ -183,6 +198,10 @@ def parse_profile(data: dict[str, Any], source: str = "<dict>") -> RobotProfile:
             postures={k: {j: float(v) for j, v in p.items()}
                       for k, p in data.get("postures", {}).items()},
             whole_body=whole_body, source=source,
+            markers={n: MarkerSpec(n, k["frame"], tuple(float(v) for v in k["xyz"]),
+                                   tuple(float(v) for v in k["rpy"]), str(k["dictionary"]), int(k["id"]),
+                                   float(k["size"]))
+                     for n, k in data.get("markers", {}).items()},
         )
     except KeyError as e:
         raise ProfileError(f"profile {source}: missing key {e}") from None

@@ -4,10 +4,10 @@
 
 Robot. ROMEO from the profile's URDF (light render meshes, original collision
 meshes), fixed-base, lifted so its sole touches the floor, placed relative to
-the handle as the DoorSpec says. A joint commanded to move runs a velocity
-motor (it tracks the rate and never sprints past it); a joint commanded to 0
-switches to a position motor holding where it stopped (no drift under
-gravity); every other joint holds the rest posture.
+the handle as the DoorSpec says. A joint commanded to move runs a position
+servo whose target advances at the commanded rate (it tracks the rate, holds
+against gravity, never sprints); a joint commanded to 0 holds where it
+stopped; every other joint holds the rest posture.
 
 Grasp rule. When the hand is commanded below ``GRASP_CLOSE`` aperture and the
 point of the handle's grip segment nearest to the profile's grasp region lies
@@ -36,7 +36,7 @@ from romeo_backend_pybullet.camera import (
     zbuffer_to_depth,
 )
 from romeo_backend_pybullet.door_world import DoorWorld
-from romeo_backend_pybullet.render_assets import render_urdf
+from romeo_backend_pybullet.render_assets import cache_root, render_urdf
 from romeo_sdk.errors import BackendUnavailableError, CommandError, DoorSpecError
 from romeo_sdk.geometry import T_to_pose, inv_T, make_T, pose_to_T, rot_z
 from romeo_sdk.hardware import Backend, BackendOptions, BackendURI, Hardware
@@ -51,7 +51,9 @@ from romeo_sdk.world.door_spec import DoorSpec
 GRASP_CLOSE = 0.5  # aperture below which a closing hand may grasp
 GRIP_FORCE = 120.0  # N, max force of the grasp constraint
 POSITION_GAIN = 0.3
+SERVO_LEAD = 0.005  # rad a velocity-driven servo target may run ahead of its joint
 MIN_MOTOR_FORCE = 2.0  # N m, for joints whose URDF effort is 0 (fingers)
+INERTIA_RADIUS = 0.02  # m, smallest radius of gyration a robot link is simulated with
 RENDER_NEAR_FAR = 0.05  # the render near plane; the sensor's min range clips later
 DEFAULT_LIGHT = {"direction": (1.0, -0.6, 2.0), "ambient": 0.6, "diffuse": 0.35, "specular": 0.05}
 
@@ -155,9 +157,9 @@ class PyBulletHardware(Hardware):
         self.pb = pybullet
         with quiet_stdout(not self.gui):
             p = self.p = BulletClient(connection_mode=pybullet.GUI if self.gui else pybullet.DIRECT)
-        # 10 solver iterations: half the step cost of PyBullet's default 50, and
-        # the position motors still track (the contract suite checks it)
-        p.setPhysicsEngineParameter(fixedTimeStep=self.dt, numSolverIterations=10,
+        # PyBullet's default 50 solver iterations: with 10 (half the step cost) the arm's
+        # light links lagged their velocity commands by up to 30%, which a servo loop feels
+        p.setPhysicsEngineParameter(fixedTimeStep=self.dt, numSolverIterations=50,
                                     deterministicOverlappingPairs=1)
         p.setGravity(0, 0, -9.81)
         if self.gui:
@@ -218,12 +220,22 @@ class PyBulletHardware(Hardware):
             p.setJointMotorControl2(self.robot, i, p.POSITION_CONTROL, targetPosition=self.q_target[n],
                                     force=eff, positionGain=POSITION_GAIN)
         self.effort = {n: max(self.model.joints[n].effort, MIN_MOTOR_FORCE) for n in self.q_target}
+        self.joint_range = {n: (self.model.joints[n].lower, self.model.joints[n].upper) for n in self.q_target}
         # massless moving links (ROMEO's phalanges) cannot be driven by a motor: give them
         # 10 g, which leaves the arm's dynamics alone
         for n in self.q_target:
             i = self.joint_index[n]
             if p.getDynamicsInfo(self.robot, i)[0] <= 0:
                 p.changeDynamics(self.robot, i, mass=0.01, localInertiaDiagonal=[1e-6] * 3)
+        # several URDF links (RShoulderPitch, RElbowRoll, NeckYaw...) carry a few hundred grams
+        # with inertias of ~1e-7 kg m^2: the solver then cannot make their motors track (a joint
+        # commanded 0.2 rad/s moved at 0.13). Floor every inertia at a 2 cm radius of gyration.
+        for i in range(p.getNumJoints(self.robot)):
+            mass, _, inertia = p.getDynamicsInfo(self.robot, i)[:3]
+            if mass > 0:
+                floor = mass * INERTIA_RADIUS**2
+                if min(inertia) < floor:
+                    p.changeDynamics(self.robot, i, localInertiaDiagonal=[max(x, floor) for x in inertia])
         # the URDF gives the hand and finger joints a velocity limit of 0, which PyBullet
         # would obey literally; their speed is set by the hand's travel rate instead
         for n in self.q_target:
@@ -232,10 +244,35 @@ class PyBulletHardware(Hardware):
         for root in self.profile.model.sim_no_collision:
             for ln in self._links_below(root):
                 p.setCollisionFilterGroupMask(self.robot, ln, 0, 0)
+        self._add_markers()
         # hand links never collide with the handle (see the grasp rule)
         for g in self.profile.grippers.values():
             for ln in self._links_below(g.link):
                 p.setCollisionFilterPair(self.robot, self.world.door, ln, self.world.HANDLE, 0)
+
+    def _add_markers(self) -> None:
+        """The profile's fiducials as textured quads that follow their link (drawn, never touched)."""
+        from romeo_sdk.imaging import write_png
+        from romeo_sdk.perception.marker import BORDER, T_frame_marker, marker_image
+
+        p = self.p
+        self.markers = []
+        for spec in self.profile.markers.values():
+            png = cache_root() / f"marker-{spec.dictionary}-{spec.id}.png"
+            if not png.is_file():
+                write_png(png, marker_image(spec))
+            h = spec.size / 2 * (1 + 2 * BORDER)
+            # image top-left at (-h, +h): the marker frame of OpenCV's square (x right, y up, z out)
+            vis = p.createVisualShape(p.GEOM_MESH, vertices=[[-h, -h, 0], [h, -h, 0], [h, h, 0], [-h, h, 0]],
+                                      indices=[0, 1, 2, 0, 2, 3], uvs=[[0, 0], [1, 0], [1, 1], [0, 1]],
+                                      normals=[[0, 0, 1]] * 4)
+            body = p.createMultiBody(0, -1, vis, [0, 0, -10])
+            p.changeVisualShape(body, -1, textureUniqueId=p.loadTexture(str(png)), rgbaColor=[1, 1, 1, 1])
+            self.markers.append((body, spec.frame, T_frame_marker(spec)))
+
+    def _place_markers(self) -> None:
+        for body, frame, T_fm in self.markers:
+            self.p.resetBasePositionAndOrientation(body, *self._pose(self._T_world_link(frame) @ T_fm))
 
     def _links_below(self, link: str) -> list[int]:
         root = self.link_index[link]
@@ -286,9 +323,29 @@ class PyBulletHardware(Hardware):
         self._update_grasp()
 
     def _integrate(self) -> None:
-        """Advance the hands toward their goals by one physics step (fingers follow RHand)."""
+        """One physics step of the joint servos: moving joints and the hands (fingers follow RHand).
+
+        A joint commanded a velocity runs a position servo on a target that advances
+        at that velocity (as a real servo driven by velocity commands does): it tracks
+        the rate, holds against gravity without drift, and never sprints to catch up,
+        because the target is never more than the commanded motion ahead.
+        """
         p, dt = self.p, self.dt
         moved_idx, moved_q, moved_v, moved_f = [], [], [], []
+        moving = [(n, v) for n, v in self.v_cmd.items() if v != 0.0]
+        if moving:
+            states = p.getJointStates(self.robot, [self.joint_index[n] for n, _ in moving])
+            for (n, v), st in zip(moving, states, strict=True):
+                lo, hi = self.joint_range[n]
+                # the target may lead the joint by SERVO_LEAD at most: enough to hold a load,
+                # too little for the servo to sprint after a joint that fell behind
+                q = st[0]
+                t = min(q + SERVO_LEAD, max(q - SERVO_LEAD, self.q_target[n] + v * dt))
+                self.q_target[n] = min(hi, max(lo, t))
+                moved_idx.append(self.joint_index[n])
+                moved_q.append(self.q_target[n])
+                moved_v.append(v)
+                moved_f.append(self.effort[n])
         for j, h in self.hand_state.items():
             goal = self.hand_goal[j]
             if h != goal:
@@ -305,7 +362,8 @@ class PyBulletHardware(Hardware):
         if moved_idx:
             p.setJointMotorControlArray(self.robot, moved_idx, p.POSITION_CONTROL, targetPositions=moved_q,
                                         targetVelocities=moved_v, forces=moved_f,
-                                        positionGains=[POSITION_GAIN] * len(moved_idx))
+                                        positionGains=[POSITION_GAIN] * len(moved_idx),
+                                        velocityGains=[1.0] * len(moved_idx))
 
     # ---------------------------------------------------------- interfaces
     def read_joints(self, names: Sequence[str]) -> JointState:
@@ -328,11 +386,9 @@ class PyBulletHardware(Hardware):
                 self.p.setJointMotorControl2(self.robot, self.joint_index[n], self.p.POSITION_CONTROL,
                                              targetPosition=q, targetVelocity=0.0, force=self.effort[n],
                                              positionGain=POSITION_GAIN)
-            elif float(v) != 0.0:
-                # a moving joint runs a velocity motor: it tracks the rate exactly and
-                # never exceeds it to catch up (a position motor would)
-                self.p.setJointMotorControl2(self.robot, self.joint_index[n], self.p.VELOCITY_CONTROL,
-                                             targetVelocity=float(v), force=self.effort[n])
+            elif float(v) != 0.0 and self.v_cmd.get(n, 0.0) == 0.0:
+                # starts moving: its servo target starts where the joint is
+                self.q_target[n] = self.p.getJointState(self.robot, self.joint_index[n])[0]
             self.v_cmd[n] = float(v)
 
     def command_positions(self, names: Sequence[str], targets: np.ndarray, speeds: np.ndarray) -> None:
@@ -378,6 +434,7 @@ class PyBulletHardware(Hardware):
         T_world_cam = self.T_world_base @ T_base_cam
         near, far = RENDER_NEAR_FAR, k.max_range + 0.5
         lk = dict(DEFAULT_LIGHT, **(light or {}))
+        self._place_markers()
         img = self.p.getCameraImage(k.width, k.height, view_matrix(T_world_cam), projection_matrix(k, near, far),
                                     renderer=self.pb.ER_TINY_RENDERER, flags=self.pb.ER_NO_SEGMENTATION_MASK,
                                     lightDirection=list(lk["direction"]), lightAmbientCoeff=lk["ambient"],

@@ -1,0 +1,215 @@
+"""The whole-body QP, its loops and the limits they keep, on the model and on PyBullet."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from romeo_sdk import open_robot
+from romeo_sdk.cli.main import main
+from romeo_sdk.control.motion import ArmLoop
+from romeo_sdk.control.pbvs import AdaptiveGain, PBVSConfig, servo
+from romeo_sdk.control.posture import drive_to
+from romeo_sdk.control.qp_osqp import project_to_box
+from romeo_sdk.control.safety import limit_velocity
+from romeo_sdk.control.whole_body import ControlError, WholeBodyController
+from romeo_sdk.geometry import make_T, pose_error, so3_exp
+from romeo_sdk.model import KinematicModel
+from romeo_sdk.parts.arm import margined_limits
+from romeo_sdk.profiles.profile import load_profile
+from romeo_sdk.world.door_spec import DoorSpec
+
+PROFILE = load_profile("romeo")
+MODEL = KinematicModel(PROFILE)
+
+
+@pytest.fixture(scope="module")
+def wbc():
+    return WholeBodyController(PROFILE, MODEL)
+
+
+def _ready(w) -> np.ndarray:
+    ready = PROFILE.postures["ready"]
+    return np.array([ready.get(j, 0.0) for j in w.joint_names])
+
+
+unit = st.floats(-1.0, 1.0, allow_nan=False)
+
+
+@settings(max_examples=80, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(q=st.lists(unit, min_size=8, max_size=8), dp=st.lists(st.floats(-0.6, 0.6), min_size=3, max_size=3),
+       dw=st.lists(st.floats(-3.0, 3.0), min_size=3, max_size=3))
+def test_qp_output_never_leaves_the_limits(wbc, q, dp, dw):
+    """Any measured state inside the limits, any target: the step stays inside position and speed limits."""
+    lo, hi = wbc.lower[:8], wbc.upper[:8]
+    q = lo + (np.asarray(q) + 1) / 2 * (hi - lo)
+    wbc.set_state(q)
+    T = wbc.T_base_tip()
+    goal = make_T(so3_exp(dw) @ T[:3, :3], T[:3, 3] + np.asarray(dp))
+    res = wbc.step_pose(goal)
+    if not res.ok:  # infeasible is allowed (and reported), motion is not
+        assert np.all(res.velocities == 0) and res.reason
+        return
+    assert np.all(np.abs(res.velocities) <= wbc.vmax[:8] + 1e-9)
+    q1 = q + res.velocities * wbc.dt
+    assert np.all(q1 >= lo - 1e-9) and np.all(q1 <= hi + 1e-9)
+
+
+@settings(max_examples=80, deadline=None)
+@given(v=st.lists(st.floats(-50, 50, allow_nan=False), min_size=8, max_size=8),
+       q=st.lists(unit, min_size=8, max_size=8))
+def test_safety_layer_output_never_leaves_the_limits(v, q):
+    names = (*PROFILE.arms["right_arm"].joints, *PROFILE.arms["right_arm"].whole_body_joints)
+    lim = margined_limits(MODEL, names, PROFILE.control)
+    qv = lim.lower + (np.asarray(q) + 1) / 2 * (lim.upper - lim.lower)
+    out = limit_velocity(np.asarray(v), qv, lim, PROFILE.control.tick)
+    assert np.all(np.abs(out) <= lim.velocity + 1e-12)
+    q1 = qv + out * PROFILE.control.tick
+    assert np.all(q1 >= lim.lower - 1e-9) and np.all(q1 <= lim.upper + 1e-9)
+
+
+def test_bad_targets_are_rejected(wbc):
+    wbc.set_state(_ready(wbc))
+    for bad in (np.full(6, np.nan), np.array([0, 0, np.inf, 0, 0, 0]), np.zeros(5)):
+        with pytest.raises(ControlError):
+            wbc.step_twist(bad)
+    T = wbc.T_base_tip()
+    T[0, 3] = np.nan
+    with pytest.raises(ControlError):
+        wbc.step_pose(T)
+    with pytest.raises(ControlError):
+        wbc.set_state(np.full(8, np.nan))
+
+
+def test_no_velocity_spike_at_a_singularity(wbc):
+    """Arm straight (elbow and wrist at 0): a twist along the arm cannot be made; no spike either."""
+    q = np.zeros(8)
+    q[0] = 0.0  # shoulder pitch 0: the arm points forward, fully stretched
+    q[3] = 0.02
+    wbc.set_state(q)
+    prev = None
+    for _ in range(30):
+        wbc.set_state(q)
+        res = wbc.step_twist(np.array([0.3, 0.0, 0.0, 0.0, 0.0, 0.0]))  # straight out along the arm
+        assert res.ok
+        assert np.all(np.abs(res.velocities) <= wbc.vmax[:8] + 1e-9)
+        if prev is not None:
+            assert np.max(np.abs(res.velocities - prev)) < 0.5  # rad/s between ticks
+        prev = res.velocities
+        q = q + res.velocities * wbc.dt
+
+
+def test_pose_limited_by_the_joint_limits_says_which(wbc):
+    q = _ready(wbc)
+    wbc.set_state(q)
+    T = wbc.T_base_tip()
+    goal = make_T(so3_exp([0, 0, 2.5]) @ T[:3, :3], T[:3, 3])  # a wrist turn no joint range allows
+    for _ in range(300):
+        wbc.set_state(q)
+        res = wbc.step_pose(goal)
+        q = q + res.velocities * wbc.dt
+    assert res.orientation_error > 0.3
+    assert any("limit" in s for s in res.limiting), res.limiting
+
+
+def test_osqp_projection_keeps_the_hand_motion():
+    rng = np.random.default_rng(0)
+    J = rng.normal(size=(6, 8))
+    v = rng.normal(size=8) * 2
+    lo, hi = -np.ones(8), np.ones(8)
+    clipped = project_to_box(v, lo, hi)
+    kept = project_to_box(v, lo, hi, J)
+    assert np.all(kept >= lo - 1e-6) and np.all(kept <= hi + 1e-6)
+    assert np.linalg.norm(J @ (kept - v)) < np.linalg.norm(J @ (clipped - v))
+
+
+def test_adaptive_gain_matches_its_definition():
+    g = AdaptiveGain()
+    assert g(0.0) == pytest.approx(1.5)
+    assert g(1e3) == pytest.approx(0.12)
+    h = 1e-6
+    assert (g(h) - g(0.0)) / h == pytest.approx(-8.0, rel=1e-3)
+
+
+# ------------------------------------------------------------------ on PyBullet
+@pytest.fixture
+def free_robot():
+    """ROMEO with the door out of reach, the arm up in its ready posture."""
+    spec = DoorSpec.random(5)
+    spec.robot.forward = 1.2
+    with open_robot("pybullet", world=spec, seed=1) as r:
+        drive_to(r.right_arm, r.clock, r.profile.posture("ready", r.right_arm.joint_names), timeout=2.5)
+        yield r
+
+
+def test_move_to_reaches_and_an_unreachable_target_is_reported(free_robot):
+    loop = ArmLoop(free_robot)
+    T0 = loop.sync()
+    goal = T0.copy()
+    goal[:3, 3] += [0.06, -0.04, 0.05]
+    rep = loop.move_to(goal, timeout=4.0)
+    assert rep.outcome == "reached", rep
+    assert pose_error(free_robot.ground_truth.T_base_hand(), goal)[0] < 0.003
+    far = T0.copy()
+    far[0, 3] += 0.8  # out of reach
+    t0 = free_robot.clock.now()
+    rep = loop.move_to(far, timeout=10.0)
+    assert rep.outcome == "unreachable" and "short" in rep.reason, rep
+    assert free_robot.clock.now() - t0 < 6.0  # gave up, did not chase until the timeout
+    v = free_robot.right_arm.state().velocity
+    free_robot.clock.sleep(0.05)
+    assert np.max(np.abs(free_robot.right_arm.state().velocity)) < 0.05 and np.all(np.isfinite(v))
+
+
+@pytest.mark.parametrize("frame", ["hand", "wrist", "base"])
+def test_cartesian_moves_land_within_tolerance(free_robot, frame):
+    loop = ArmLoop(free_robot)
+    twist = np.array([0.04, 0.0, 0.03, 0.0, 0.0, 0.15])  # m/s, rad/s
+    rep = loop.cartesian(twist, 1.0, frame=frame)
+    assert rep.outcome == "done", rep
+    assert rep.position_error < 0.005 and rep.orientation_error < math.radians(2)
+
+
+def test_cartesian_move_in_a_fixed_frame_needs_the_frame(free_robot):
+    loop = ArmLoop(free_robot)
+    with pytest.raises(ControlError, match="T_base_frame"):
+        loop.cartesian(np.zeros(6), 1.0, frame="door")
+    T_base_door = make_T(so3_exp([0, 0, math.pi]), [0.5, 0, -0.9])
+    rep = loop.cartesian(np.array([-0.05, 0, 0, 0, 0, 0]), 1.0, frame="door", T_base_frame=T_base_door)
+    assert rep.outcome == "done", rep  # 5 cm toward the robot = +x in the base frame
+
+
+def test_pbvs_converges_on_the_true_hand_pose(free_robot):
+    loop = ArmLoop(free_robot, hand_pose=free_robot.ground_truth.T_base_hand)
+    T0 = loop.T_base_hand()
+    goal = make_T(so3_exp([0.05, -0.04, 0.06]) @ T0[:3, :3], T0[:3, 3] + [0.02, 0.015, -0.02])
+    rep = servo(loop, goal, PBVSConfig(tol_position=0.001, tol_rotation=math.radians(1)))
+    assert rep.outcome == "reached", rep
+    pe, oe = pose_error(free_robot.ground_truth.T_base_hand(), goal)
+    assert pe <= 0.0011 and oe <= math.radians(1.1)
+
+
+def test_joint_offsets_make_forward_kinematics_miss_the_hand():
+    spec = DoorSpec.random(5)
+    spec.robot.forward = 1.2
+    misses = {}
+    for uri in ("pybullet", "pybullet?joint_offsets=1"):
+        with open_robot(uri, world=spec, seed=3) as r:
+            loop = ArmLoop(r)
+            drive_to(r.right_arm, r.clock, r.profile.posture("ready", r.right_arm.joint_names), timeout=2.5)
+            misses[uri] = pose_error(loop.sync(), r.ground_truth.T_base_hand())[0]
+    assert misses["pybullet"] < 1e-5
+    assert 0.003 < misses["pybullet?joint_offsets=1"] < 0.06
+
+
+def test_bench_control_cli_writes_figures(tmp_path):
+    out = tmp_path / "bc.json"
+    assert main(["bench", "control", "--solves", "60", "--ticks", "30", "--json", str(out)]) == 0
+    doc = json.loads(out.read_text())
+    for k in ("qp_solve_ms_median", "qp_solve_ms_p99", "tick_ms_median", "osqp_over_placo_ratio"):
+        assert doc[k] > 0

@@ -213,3 +213,34 @@ def test_bench_control_cli_writes_figures(tmp_path):
     doc = json.loads(out.read_text())
     for k in ("qp_solve_ms_median", "qp_solve_ms_p99", "tick_ms_median", "osqp_over_placo_ratio"):
         assert doc[k] > 0
+
+
+def test_wrist_marker_gives_the_hand_pose():
+    """The marker plate renders on the hand, is detected, and its depth-refined pose matches the truth."""
+    from romeo_sdk.geometry import inv_T
+    from romeo_sdk.perception.marker import MarkerDetector, T_frame_marker
+
+    spec = DoorSpec.random(1)
+    with open_robot("pybullet", world=spec, seed=0) as r:
+        r.head.set_targets(r.profile.posture("look_door", r.head.joint_names), speed=0.5)
+        drive_to(r.right_arm, r.clock, r.profile.posture("ready", r.right_arm.joint_names), timeout=2.5)
+        r.clock.sleep(0.3)
+        frame = r.camera.read()
+        ms = r.profile.markers["wrist"]
+        det = MarkerDetector(ms).detect(frame)
+        assert det is not None
+        loop = ArmLoop(r)
+        T_wrist = loop.wbc.T_base(ms.frame)
+        T_true = inv_T(frame.T_base_camera) @ T_wrist @ T_frame_marker(ms)  # no joint offsets: FK is true
+        pe, oe = pose_error(det.T_camera_marker, T_true)
+        assert pe < 0.002 and oe < math.radians(2.0), (pe, math.degrees(oe))
+
+
+def test_visual_servo_converges_despite_joint_offsets():
+    from romeo_sdk.evaluation.servo_eval import run_start
+
+    fk = run_start(2, 0, "fk_with_offsets")
+    vis = run_start(2, 0, "visual")
+    assert vis["converged"], vis
+    assert vis["true_position_error_m"] < 0.005
+    assert fk["true_position_error_m"] > 2 * vis["true_position_error_m"]  # why the marker matters

@@ -177,10 +177,19 @@ class WholeBodyController:
         r = self.robot
         if not isinstance(q, dict):
             q = dict(zip(self.joint_names, np.asarray(q, float), strict=True))
-        for n, v in {**q, **(head or {})}.items():
+        for n, v in q.items():
             if not math.isfinite(v):
                 raise ControlError(f"joint {n} measured as {v}")
             r.set_joint(n, float(v))
+        nj = len(self.joint_names)
+        for i, n in enumerate(self.head_joints):
+            if n in (head or {}):
+                v = float(head[n])
+                if not math.isfinite(v):
+                    raise ControlError(f"joint {n} measured as {v}")
+                # the head only shapes collisions here; a reading past its margin would make
+                # the QP's limit rows infeasible, so it is seated just inside
+                r.set_joint(n, min(self.upper[nj + i], max(self.lower[nj + i], v)))
         r.update_kinematics()
 
     def T_base_tip(self) -> np.ndarray:

@@ -9,8 +9,9 @@ start:
 - ``truth``: the hand pose from the simulator, no joint offsets, to 1 mm / 1 deg;
 - ``fk_with_offsets``: the hand pose from forward kinematics while the encoders
   carry a seeded +-2 deg bias, judged on the true hand to 5 mm / 2 deg;
-- ``visual``: a wrist marker seen by the head camera (not built yet: reported
-  as missing, never as a number).
+- ``visual``: the same biased encoders, but the hand pose from the wrist marker
+  seen by the head camera (VGA, 10 Hz of simulated time, aimed at the goal),
+  judged on the true hand to 5 mm / 2 deg.
 """
 
 from __future__ import annotations
@@ -23,7 +24,8 @@ from pathlib import Path
 
 import numpy as np
 
-from romeo_sdk.errors import RomeoError
+from romeo_sdk.control.motion import MoveReport
+from romeo_sdk.errors import PerceptionInputError, RomeoError
 from romeo_sdk.geometry import make_T, pose_error, so3_exp
 
 
@@ -67,7 +69,7 @@ def run_start(seed: int, index: int, mode: str, timeout: float = 5.0,
     from romeo_sdk.registry import open_robot
 
     vseed, spec, p_off, rng = _sample(seed, index)
-    uri = "pybullet?joint_offsets=1" if mode == "fk_with_offsets" else "pybullet"
+    uri = "pybullet" if mode == "truth" else "pybullet?joint_offsets=1"
     with open_robot(uri, world=spec, seed=vseed) as robot:
         gt = robot.ground_truth
         prof = robot.profile
@@ -92,15 +94,42 @@ def run_start(seed: int, index: int, mode: str, timeout: float = 5.0,
         gt.set_joint_positions(q0)
         hand = gt.T_base_hand if mode == "truth" else None
         loop = ArmLoop(robot, hand_pose=hand)
+        visual = None
+        if mode == "visual":
+            from romeo_sdk.parts.camera import T_frame_optical
+            from romeo_sdk.perception.marker import VisualHandPose
+
+            # the head looks between hand and goal (as the door app's gaze would); the marker takes over
+            cam = next(iter(prof.cameras.values()))
+            head = next(iter(prof.heads.values()))
+            ik.set(q0)
+            target = (gt.T_base_hand()[:3, 3] + T_goal[:3, 3]) / 2  # start and goal both in view
+            ik.aim(cam.frame, T_frame_optical(cam), head.joints[:3], target)  # neck yaw, pitch, head pitch
+            gt.set_joint_positions(ik.positions(head.joints[:3]))
+            visual = VisualHandPose(robot, loop)
+            loop.hand_pose = visual
+        # judged on the true hand: 1 mm / 1 deg on truth, 5 mm / 2 deg otherwise; the servo
+        # itself aims tighter (2 mm / 1 deg) so a measurement's own error has room
         tol = (0.001, math.radians(1.0)) if mode == "truth" else (0.005, math.radians(2.0))
-        cfg = PBVSConfig(gain=AdaptiveGain(*gain), tol_position=tol[0], tol_rotation=tol[1], timeout=timeout)
-        rep = servo(loop, T_goal, cfg)
+        aim = tol if mode == "truth" else (0.002, math.radians(1.0))
+        cfg = PBVSConfig(gain=AdaptiveGain(*gain), tol_position=aim[0], tol_rotation=aim[1], timeout=timeout)
+        try:
+            rep = servo(loop, T_goal, cfg)
+        except PerceptionInputError as e:
+            rep = MoveReport("no_marker", 0.0, float("nan"), float("nan"), reason=str(e))
+            robot.right_arm.stop()
         pe, oe = pose_error(gt.T_base_hand(), T_goal)  # judged on the true hand
+        est_err = pose_error(loop.T_base_hand(), gt.T_base_hand()) if rep.outcome != "no_marker" else (None, None)
         return {"index": index, "seed": vseed, "mode": mode, "ik_reach_error_m": reach,
                 "reachable": bool(reach < 0.002), "outcome": rep.outcome, "time_s": rep.duration_s,
                 "true_position_error_m": pe, "true_rotation_error_deg": math.degrees(oe),
-                "converged": bool(pe <= tol[0] and oe <= tol[1] and rep.outcome == "reached"),
-                "reason": rep.reason}
+                # converged: the servo settled (reached its aim, or stopped making progress) in time,
+                # with the true hand within the tolerance
+                "converged": bool(pe <= tol[0] and oe <= tol[1] and rep.outcome in ("reached", "unreachable")),
+                "reason": rep.reason,
+                "hand_estimate_error_mm": None if est_err[0] is None else 1000 * est_err[0],
+                "marker_detections": visual.detections if visual else None,
+                "marker_misses": visual.misses if visual else None}
 
 
 def run_servo_eval(args) -> int:
@@ -108,7 +137,7 @@ def run_servo_eval(args) -> int:
 
     if args.starts < 1:
         raise RomeoError("--starts must be at least 1")
-    modes = ["truth", "fk_with_offsets"]
+    modes = ["truth", "fk_with_offsets", "visual"]
     rows: list[dict] = []
     with tqdm(total=args.starts * len(modes), desc="servo runs", unit="run", file=sys.stderr) as bar:
         for i in range(args.starts):
@@ -126,8 +155,6 @@ def run_servo_eval(args) -> int:
                                                                              for r in sel])) if sel else None
     out["converged_rate_truth"] = out.pop("converged_rate_truth")
     out["time_to_converge_s_median"] = out.pop("time_to_converge_s_median_truth")
-    out["converged_rate_visual"] = None
-    out["visual"] = "not implemented: the wrist marker and its detection are not built yet"
     out["unreachable_starts"] = sum(1 for r in rows if r["mode"] == "truth" and not r["reachable"])
     out["runs"] = rows
     print(f"{'figure':36s}{'value':>10s}{'target':>12s}")

@@ -74,22 +74,76 @@ class MarkerDetector:
             return None
         img = hits[0].reshape(4, 2).astype(np.float64)
         K = frame.intrinsics.K
-        ok, rvec, tvec = cv2.solvePnP(self._obj, img, K, None, flags=cv2.SOLVEPNP_IPPE_SQUARE)
-        if not ok:
+        # a small square has two IPPE poses that both fit the corners (a tilt flip); keep both,
+        # let the depth image's plane choose, and refine the chosen one with it
+        n_sol, rvecs, tvecs, _ = cv2.solvePnPGeneric(self._obj, img, K, None, flags=cv2.SOLVEPNP_IPPE_SQUARE)
+        if not n_sol:
             return None
-        proj, _ = cv2.projectPoints(self._obj, rvec, tvec, K, None)
-        err = float(np.sqrt(np.mean(np.sum((proj.reshape(4, 2) - img) ** 2, axis=1))))
-        R, _ = cv2.Rodrigues(rvec)
-        t = tvec.ravel()
-        # PnP on a 3 cm square is weak in depth (~1% of the range); the depth image at the
-        # marker's centre is not: rescale the translation along its ray to match it
-        c = np.round(img.mean(axis=0)).astype(int)
-        win = frame.depth[max(0, c[1] - 2):c[1] + 3, max(0, c[0] - 2):c[0] + 3]
-        if win.size and np.isfinite(win).sum() >= 5 and t[2] > 0:
-            z = float(np.nanmedian(win))
-            if abs(z - t[2]) < 0.05 * t[2]:
-                t = t * (z / t[2])
+        plane = _marker_plane(frame, img)
+        best = None
+        for rvec, tvec in zip(rvecs, tvecs, strict=True):
+            R, _ = cv2.Rodrigues(rvec)
+            proj, _ = cv2.projectPoints(self._obj, rvec, tvec, K, None)
+            err = float(np.sqrt(np.mean(np.sum((proj.reshape(4, 2) - img) ** 2, axis=1))))
+            agree = float(R[:, 2] @ plane[0]) if plane is not None else 0.0
+            key = (-agree, err) if plane is not None else (err,)
+            if best is None or key < best[0]:
+                best = (key, R, tvec.ravel(), err)
+        _, R, t, err = best
+        if plane is not None:
+            R, t = _refine_with_plane(frame, img, R, t, plane)
         return MarkerDetection(make_T(R, t), img, err)
+
+
+def _marker_plane(frame: RGBDFrame, img: np.ndarray) -> tuple[np.ndarray, float] | None:
+    """The plane (normal toward the camera, d) of the depth pixels inside the marker, if flat."""
+    import cv2
+
+    from romeo_sdk.perception.depth import ray_grid
+    from romeo_sdk.perception.plane import fit_plane
+
+    k = frame.intrinsics
+    mask = np.zeros((k.height, k.width), np.uint8)
+    inner = img.mean(axis=0) + 0.8 * (img - img.mean(axis=0))  # stay off the edges
+    cv2.fillConvexPoly(mask, np.round(inner).astype(np.int32), 1)
+    rows, cols = np.nonzero(mask)
+    z = frame.depth[rows, cols]
+    ok = np.isfinite(z)
+    if ok.sum() < 30:
+        return None
+    X, Y = ray_grid(k)
+    zz = z[ok].astype(np.float64)
+    P = np.column_stack([X[rows[ok], cols[ok]] * zz, Y[rows[ok], cols[ok]] * zz, zz])
+    n, d, rms = fit_plane(P)
+    return (n, d) if rms < 0.003 else None
+
+
+def _refine_with_plane(frame: RGBDFrame, img: np.ndarray, R: np.ndarray, t: np.ndarray,
+                       plane: tuple[np.ndarray, float]) -> tuple[np.ndarray, np.ndarray]:
+    """Tilt and range from the depth plane, in-plane rotation from the corners.
+
+    PnP on a marker some 40 px wide is weak in depth and tilt (a few mm, a few
+    degrees); its ~1000 depth pixels are not. Turn the PnP rotation so its z is
+    the plane's normal, and put the centre where the ray through the image
+    centre meets the plane.
+    """
+    from romeo_sdk.geometry import so3_exp
+
+    n, d = plane
+    zm = R[:, 2]
+    axis = np.cross(zm, n)
+    s_, c_ = np.linalg.norm(axis), float(zm @ n)
+    if c_ < 0.8:  # still far apart: something else is in the marker's pixels
+        return R, t
+    if s_ > 1e-12:
+        R = so3_exp(axis / s_ * np.arctan2(s_, c_)) @ R
+    k = frame.intrinsics
+    c = img.mean(axis=0)
+    ray = np.array([(c[0] - k.cx) / k.fx, (c[1] - k.cy) / k.fy, 1.0])
+    den = float(n @ ray)
+    if abs(den) > 1e-6:
+        t = ray * (-d / den)
+    return R, t
 
 
 class VisualHandPose:

@@ -244,3 +244,23 @@ def test_visual_servo_converges_despite_joint_offsets():
     assert vis["converged"], vis
     assert vis["true_position_error_m"] < 0.005
     assert fk["true_position_error_m"] > 2 * vis["true_position_error_m"]  # why the marker matters
+
+
+def test_gaze_task_turns_the_head_toward_a_target():
+    from romeo_sdk.control.whole_body import ControllerConfig
+
+    w = WholeBodyController(PROFILE, MODEL, config=ControllerConfig(gaze=True))
+    q = _ready(w)
+    head = {"NeckYaw": 0.0, "NeckPitch": 0.0}
+    cam = PROFILE.whole_body.gaze_frame
+    target = np.array([0.4, -0.3, -0.1])  # ahead, to the right, low: where a handle would be
+    angles = []
+    for _ in range(200):
+        w.set_state(q, head)
+        T = w.T_base(cam)
+        d = target - T[:3, 3]
+        angles.append(math.degrees(math.acos(np.clip(T[:3, 2] @ d / np.linalg.norm(d), -1, 1))))
+        res = w.step_pose(w.T_base_tip(), gaze_target=target)
+        assert res.ok and res.head_targets
+        head = res.head_targets
+    assert angles[-1] < 0.5 * angles[0]

@@ -65,6 +65,8 @@ class ArmLoop:
     def _send(self, res: ControlResult) -> None:
         if res.ok:
             self.arm.command_velocities(res.velocities)
+            if res.head_targets and hasattr(self.robot, "head"):  # the gaze task moved the head
+                self.robot.head.set_targets(res.head_targets, speed=0.3)
         else:
             self.arm.stop()
         self.clock.sleep(self.dt)

@@ -251,7 +251,7 @@ class WholeBodyController:
         if self.gaze_task is not None and gaze_target is not None:
             cam = r.get_T_world_frame(self.profile.whole_body.gaze_frame)[:3, 3]
             d = np.asarray(gaze_target, float) - cam
-            self.gaze_task.targetaxis_world = d / max(np.linalg.norm(d), 1e-9)
+            self.gaze_task.targetAxis_world = d / max(np.linalg.norm(d), 1e-9)
         t0 = time.perf_counter()
         try:
             self.solver.solve(True)

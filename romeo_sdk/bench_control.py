@@ -95,7 +95,7 @@ def run_bench_control(args) -> int:
         "qp_solve_ms_bare_osqp_median": ms(t_osqp, 50),
         "osqp_over_placo_ratio": float(np.median(t_osqp) / np.median(t_bare)),
         "tick_ms_median": tick["median"], "tick_ms_p99": tick["p99"],
-        "self_collision_pairs": len(full._pairs),
+        "self_collision_pairs": len(full.collision_pairs),
         "note": "qp_solve_ms_*: arm + trunk step with joint, velocity, self-collision and CoM constraints "
                 "(PlaCo); bare = joint and velocity limits only, on PlaCo and on qpsolvers/OSQP (the OSQP time "
                 "includes building the QP from PlaCo's Jacobian); tick = read joints, seat the model, solve, "

@@ -62,7 +62,8 @@ class ArmLoop:
         """The hand pose the loops close on: measured if a source is given, else FK."""
         return self.hand_pose() if self.hand_pose is not None else self.sync()
 
-    def _send(self, res: ControlResult) -> None:
+    def send(self, res: ControlResult) -> None:
+        """Command one tick's answer (or stop), then sleep one tick of backend time."""
         if res.ok:
             self.arm.command_velocities(res.velocities)
             if res.head_targets and hasattr(self.robot, "head"):  # the gaze task moved the head
@@ -103,7 +104,7 @@ class ArmLoop:
             if not res.ok:
                 self.arm.stop()
                 return MoveReport("infeasible", now - t0, pe, oe, res.limiting, res.reason)
-            self._send(res)
+            self.send(res)
 
     def cartesian(self, twist: np.ndarray, duration: float, frame: Frame = "hand",
                   T_base_frame: np.ndarray | None = None, tol_pos: float = 0.005,
@@ -141,13 +142,13 @@ class ArmLoop:
         while (t := self.clock.now() - t0) < duration:
             self.sync()
             # ask for where the hand should be one tick ahead; speed caps off so the plan is the plan
-            res = self.wbc._solve(goal(min(duration, t + self.dt)), goal(duration), None)
+            res = self.wbc.step_pose(goal(min(duration, t + self.dt)), limit_speed=False)
             if not res.ok:
                 self.arm.stop()
                 return MoveReport("infeasible", t, res.position_error, res.orientation_error, res.limiting,
                                   res.reason)
             limited.update(res.limiting)
-            self._send(res)
+            self.send(res)
         self.arm.stop()
         T_end = self.sync()
         pe, oe = pose_error(T_end, goal(duration))

@@ -103,7 +103,7 @@ def servo(loop: ArmLoop, goal: Callable[[], np.ndarray] | np.ndarray, cfg: PBVSC
         if not res.ok:
             loop.arm.stop()
             return MoveReport("infeasible", now - t0, pe, oe, res.limiting, res.reason)
-        loop._send(res)
+        loop.send(res)
 
 
 def offset_goal(T_base_handle: np.ndarray, T_handle_goal: np.ndarray) -> np.ndarray:

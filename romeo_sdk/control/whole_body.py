@@ -88,7 +88,7 @@ class WholeBodyController:
             if n in self.robot.joint_names():
                 self.robot.set_joint(n, v)
         self.robot.update_kinematics()
-        self._pairs = self._setup_collisions()
+        self.collision_pairs = self._setup_collisions()
         self._build()
 
     # ------------------------------------------------------------ set-up
@@ -139,7 +139,7 @@ class WholeBodyController:
         self.posture.configure("posture", "soft", cfg.posture_weight)
         s.add_regularization_task(1e-9)
         self.collisions = None
-        if self._pairs:
+        if self.collision_pairs:
             wb = self.profile.whole_body
             self.collisions = s.add_avoid_self_collisions_constraint()
             self.collisions.self_collisions_margin = wb.self_collision_margin
@@ -214,11 +214,15 @@ class WholeBodyController:
         goal[:3, :3] = so3_exp(twist[3:] * self.dt) @ T[:3, :3]
         return self._solve(goal, goal, gaze_target)
 
-    def step_pose(self, T_goal: np.ndarray, gaze_target: np.ndarray | None = None) -> ControlResult:
-        """Move the hand toward ``T_goal`` (base frame), no faster than the configured speeds."""
+    def step_pose(self, T_goal: np.ndarray, gaze_target: np.ndarray | None = None,
+                  limit_speed: bool = True) -> ControlResult:
+        """Move the hand toward ``T_goal`` (base frame), no faster than the configured speeds
+        (``limit_speed=False``: ask for all of it this tick, for goals that are one tick ahead)."""
         T_goal = np.asarray(T_goal, float)
         if T_goal.shape != (4, 4) or not np.all(np.isfinite(T_goal)):
             raise ControlError("a goal pose is a finite 4x4 transform")
+        if not limit_speed:
+            return self._solve(T_goal, T_goal, gaze_target)
         T = self.T_base_tip()
         dp = T_goal[:3, 3] - T[:3, 3]
         w = so3_log(T_goal[:3, :3] @ T[:3, :3].T)

@@ -156,13 +156,20 @@ def run_servo_eval(args) -> int:
     out["converged_rate_truth"] = out.pop("converged_rate_truth")
     out["time_to_converge_s_median"] = out.pop("time_to_converge_s_median_truth")
     out["unreachable_starts"] = sum(1 for r in rows if r["mode"] == "truth" and not r["reachable"])
+    vis = [r for r in rows if r["mode"] == "visual" and r["reachable"]]
+    seen = [r for r in vis if r["outcome"] != "no_marker"]
+    out["visual_marker_unseen_at_start"] = len(vis) - len(seen)
+    out["converged_rate_visual_when_seen"] = (sum(r["converged"] for r in seen) / len(seen)) if seen else None
     out["runs"] = rows
     print(f"{'figure':36s}{'value':>10s}{'target':>12s}")
     for k, tgt in (("converged_rate_truth", ">= 0.99"), ("time_to_converge_s_median", ""),
                    ("converged_rate_fk_with_offsets", ""), ("converged_rate_visual", ">= 0.95")):
         v = out.get(k)
         print(f"{k:36s}{'-' if v is None else f'{v:.3f}':>10s}{tgt:>12s}")
-    print(f"starts the IK could not reach (left out): {out['unreachable_starts']}")
+    when_seen = out["converged_rate_visual_when_seen"]
+    print(f"starts the IK could not reach (left out): {out['unreachable_starts']}; visual starts with the "
+          f"marker out of the head camera's reach: {out['visual_marker_unseen_at_start']} (rate when seen: "
+          f"{'-' if when_seen is None else format(when_seen, '.3f')})")
     fails = [r for r in rows if r["reachable"] and not r["converged"]]
     for r in fails[:10]:
         print(f"  not converged: start {r['index']} {r['mode']}: {r['outcome']}, "

@@ -11,15 +11,15 @@ Baselines measured in the same run (these machines are noisy):
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import statistics
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
 from tqdm import tqdm
+
+from romeo_sdk.figures import write_figures
 
 
 def _rates(robot, resolution: str, frames: int) -> float:
@@ -96,7 +96,5 @@ def run_bench(args: argparse.Namespace) -> int:
     for k, v in out.items():
         print(f"{k:<{width}}  {v:.3f}" if isinstance(v, float) else f"{k:<{width}}  {v}")
     if args.json:
-        Path(args.json).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.json).write_text(json.dumps(out, indent=2) + "\n")
-        print(f"wrote {args.json}")
+        write_figures(args.json, out, indent=2)
     return 0

@@ -3,14 +3,13 @@ control tick on the PyBullet backend (read, solve, send; physics and rendering e
 
 from __future__ import annotations
 
-import json
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
 
 from romeo_sdk.errors import RomeoError
+from romeo_sdk.figures import write_figures
 
 
 def _targets(wbc, rng, n: int) -> list[np.ndarray]:
@@ -108,9 +107,7 @@ def run_bench_control(args) -> int:
     print(f"control tick on pybullet (read, solve, send): median {out['tick_ms_median']:.3f} ms, "
           f"p99 {out['tick_ms_p99']:.3f} ms   [target <= 1 ms]")
     if args.json:
-        Path(args.json).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.json).write_text(json.dumps(out, indent=1))
-        print(f"wrote {args.json}")
+        write_figures(args.json, out)
     return 0
 
 

@@ -17,7 +17,6 @@ sequence is the one judged; the first detection is judged too.
 
 from __future__ import annotations
 
-import json
 import math
 import sys
 from dataclasses import dataclass
@@ -26,6 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from romeo_sdk.errors import RomeoError
+from romeo_sdk.figures import write_figures
 from romeo_sdk.geometry import inv_T, make_T, rot_z
 from romeo_sdk.perception import make_localizer
 from romeo_sdk.perception.localizer import ground_truth_error
@@ -412,7 +412,6 @@ def run_perception_eval(args) -> int:
     summaries = {m: {**summarize(rows, m), "by_view": breakdown(rows, m)} for m in methods}
     print(table(summaries))
     out = Path(args.json)
-    out.parent.mkdir(parents=True, exist_ok=True)
     primary = dict(summaries[methods[0]])
     if "seed" in summaries and "ours" in summaries:  # the same frames: ratios are fair
         o, b = summaries["ours"], summaries["seed"]
@@ -424,12 +423,12 @@ def run_perception_eval(args) -> int:
     doc = {**primary, "seed": args.seed, "noise": args.noise, "frames_per_view": args.frames,
            "mesh_handles": [str(d) for d in mesh_dirs],
            "methods": summaries, "per_view": [{k: v for k, v in r.items() if not k.startswith("_")} for r in rows]}
-    out.write_text(json.dumps(doc, indent=1))
+    write_figures(out, doc)
     png = Path(args.png) if args.png else out.with_suffix(".png")
     from romeo_sdk.evaluation.perception_report import write_report
 
     write_report(rows, methods, summaries, png)
-    print(f"wrote {out}\nwrote {png}")
+    print(f"wrote {png}")
     return 0
 
 

@@ -16,16 +16,15 @@ start:
 
 from __future__ import annotations
 
-import json
 import math
 import sys
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
 from romeo_sdk.control.motion import MoveReport
 from romeo_sdk.errors import PerceptionInputError, RomeoError
+from romeo_sdk.figures import write_figures
 from romeo_sdk.geometry import make_T, pose_error, so3_exp
 
 
@@ -175,7 +174,5 @@ def run_servo_eval(args) -> int:
         print(f"  not converged: start {r['index']} {r['mode']}: {r['outcome']}, "
               f"{1000 * r['true_position_error_m']:.1f} mm / {r['true_rotation_error_deg']:.1f} deg {r['reason']}")
     if args.json:
-        Path(args.json).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.json).write_text(json.dumps(out, indent=1))
-        print(f"wrote {args.json}")
+        write_figures(args.json, out)
     return 0

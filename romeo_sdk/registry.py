@@ -76,9 +76,14 @@ def open_robot(
     *,
     world: Any = None,
     seed: int = 0,
+    record: str | Path | None = None,
     **extra: Any,
 ) -> Any:
-    """Create a ``Robot`` for ``uri`` (not yet connected: use it in a ``with`` block)."""
+    """Create a ``Robot`` for ``uri`` (not yet connected: use it in a ``with`` block).
+
+    ``record``: an MCAP file that gets every frame, joint state and command
+    the backend sees (Foxglove schemas), closed when the robot disconnects.
+    """
     from romeo_sdk.robot import Robot
 
     parsed = parse_uri(uri)
@@ -92,7 +97,27 @@ def open_robot(
     prof = profile if isinstance(profile, RobotProfile) else load_profile(profile)
     options = BackendOptions(profile=prof, model=KinematicModel(prof), seed=seed, world=world,
                              extra=extra)
-    return Robot(backend.create(parsed, options), parsed, options)
+    hw = backend.create(parsed, options)
+    if record is not None:
+        from romeo_sdk.recording import Recorder, RecordingHardware
+
+        meta = {"robot": prof.name, "backend": uri, "seed": str(seed), "versions": _versions()}
+        if world is not None and hasattr(world, "to_json"):
+            meta["door_spec"] = world.to_json(indent=None)
+        hw = RecordingHardware(hw, Recorder(record, meta))
+    return Robot(hw, parsed, options)
+
+
+def _versions() -> dict[str, str]:
+    from importlib import metadata
+
+    out = {}
+    for dist in ("romeo-sdk", "romeo-backend-pybullet", "placo", "open3d", "pybullet", "mcap", "numpy"):
+        try:
+            out[dist] = metadata.version(dist)
+        except metadata.PackageNotFoundError:
+            pass
+    return out
 
 
 def _is_available(name: str) -> bool:

@@ -65,7 +65,7 @@ def cmd_snapshot(args: argparse.Namespace) -> int:
 
         loc = HandleLocalizer()
     est = None
-    with open_robot(args.backend, world=spec, seed=args.seed) as robot:
+    with open_robot(args.backend, world=spec, seed=args.seed, record=args.record) as robot:
         prof, clock = robot.profile, robot.clock
         head, arm, cam = robot.head, robot.right_arm, robot.camera
         head.set_targets(prof.posture("look_door", head.joint_names), speed=0.5)
@@ -153,6 +153,7 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--arm-rest", action="store_true", help="leave the arm at rest")
     sp.add_argument("--out", default="out/snapshot", help="output folder")
     sp.add_argument("--no-localize", action="store_true", help="skip the handle localizer (handle.png)")
+    sp.add_argument("--record", help="record the run to this MCAP file (opens in Foxglove)")
     sp.set_defaults(fn=cmd_snapshot)
 
     bp = sub.add_parser("bench", help="benchmarks (print figures, write JSON)")
@@ -172,6 +173,18 @@ def build_parser() -> argparse.ArgumentParser:
     bc.add_argument("--ticks", type=int, default=500, help="control ticks on the backend")
     bc.add_argument("--json", help="write the figures here")
     bc.set_defaults(fn=cmd_bench_control)
+    br = bsub.add_parser("record", help="recording's cost per control tick, and file size")
+    br.add_argument("--backend", default="pybullet")
+    br.add_argument("--seed", type=int, default=0)
+    br.add_argument("--seconds", type=float, default=10.0, help="simulated seconds per run")
+    br.add_argument("--camera-hz", type=float, default=15.0)
+    br.add_argument("--json", help="write the figures here")
+    br.set_defaults(fn=cmd_bench_record)
+
+    ip = sub.add_parser("inspect", help="summary of an MCAP recording (channels, counts, metadata, drops)")
+    ip.add_argument("file")
+    ip.add_argument("--json", help="also write the summary here")
+    ip.set_defaults(fn=cmd_inspect)
 
     ep = sub.add_parser("eval", help="evaluations against simulator ground truth (print a table, write JSON + PNG)")
     esub = ep.add_subparsers(dest="eval", required=True)
@@ -197,6 +210,24 @@ def build_parser() -> argparse.ArgumentParser:
     se.add_argument("--json", default="out/eval_servo.json")
     se.set_defaults(fn=cmd_eval_servo)
     return ap
+
+
+def cmd_inspect(args: argparse.Namespace) -> int:
+    from romeo_sdk.recording.inspect import render, summarize
+
+    summary = summarize(args.file)
+    print(render(summary))
+    if args.json:
+        from romeo_sdk.figures import write_figures
+
+        write_figures(args.json, summary.to_dict())
+    return 0
+
+
+def cmd_bench_record(args: argparse.Namespace) -> int:
+    from romeo_sdk.bench_record import run_bench_record
+
+    return run_bench_record(args)
 
 
 def cmd_bench_control(args: argparse.Namespace) -> int:

@@ -1,0 +1,106 @@
+"""Reading a recording back: a summary that survives crashes and refuses garbage clearly.
+
+A complete file has a summary section (channels, schemas, counts). A file cut
+short by SIGKILL has none: it is then streamed record by record, with CRCs
+checked, up to the last complete chunk, and the summary says what was
+recovered. Nothing is unpickled or evaluated; a recording is untrusted input.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from romeo_sdk.recording.recorder import RecordingError
+
+MAGIC = b"\x89MCAP0\r\n"
+RECORD_LIMIT = 512 * 1024 * 1024  # a corrupted length field must not make us allocate the moon
+
+
+@dataclass
+class RecordingSummary:
+    path: str
+    bytes: int
+    complete: bool  # the file has its footer and summary
+    channels: dict[str, dict] = field(default_factory=dict)  # topic -> {schema, encoding, messages}
+    messages: int = 0
+    start_s: float | None = None
+    end_s: float | None = None
+    metadata: dict[str, dict[str, str]] = field(default_factory=dict)
+    recovered_note: str = ""
+
+    @property
+    def duration_s(self) -> float:
+        return 0.0 if self.start_s is None or self.end_s is None else self.end_s - self.start_s
+
+    def dropped(self) -> int | None:
+        stats = self.metadata.get("romeo.stats", {})
+        return int(stats["dropped_messages"]) if "dropped_messages" in stats else None
+
+    def to_dict(self) -> dict:
+        return {"path": self.path, "bytes": self.bytes, "complete": self.complete, "messages": self.messages,
+                "start_s": self.start_s, "end_s": self.end_s, "duration_s": self.duration_s,
+                "channels": self.channels, "metadata": self.metadata, "dropped_messages": self.dropped(),
+                "recovered_note": self.recovered_note}
+
+
+def summarize(path: str | Path) -> RecordingSummary:
+    """Summary of an MCAP file, complete or cut short; RecordingError if it is not one."""
+    from mcap.records import Channel, Footer, Message, Metadata, Schema
+    from mcap.stream_reader import StreamReader
+
+    p = Path(path)
+    if not p.is_file():
+        raise RecordingError(f"recording not found: {p}")
+    size = p.stat().st_size
+    with p.open("rb") as f:
+        if f.read(len(MAGIC)) != MAGIC:
+            raise RecordingError(f"{p} is not an MCAP file (no MCAP magic at its start)")
+        f.seek(0)
+        out = RecordingSummary(str(p), size, complete=False)
+        schemas: dict[int, tuple[str, str]] = {}
+        chans: dict[int, tuple[str, str, str]] = {}
+        counts: dict[int, int] = {}
+        try:
+            for rec in StreamReader(f, validate_crcs=True, record_size_limit=RECORD_LIMIT).records:
+                if isinstance(rec, Schema):
+                    schemas[rec.id] = (rec.name, rec.encoding)
+                elif isinstance(rec, Channel):
+                    chans[rec.id] = (rec.topic, schemas.get(rec.schema_id, ("?", "?"))[0], rec.message_encoding)
+                elif isinstance(rec, Message):
+                    counts[rec.channel_id] = counts.get(rec.channel_id, 0) + 1
+                    t = rec.log_time / 1e9
+                    out.start_s = t if out.start_s is None else min(out.start_s, t)
+                    out.end_s = t if out.end_s is None else max(out.end_s, t)
+                elif isinstance(rec, Metadata):
+                    out.metadata[rec.name] = dict(rec.metadata)
+                elif isinstance(rec, Footer):
+                    out.complete = True
+        except Exception as e:  # truncated or corrupted: keep what was read before
+            pos = f.tell()
+            out.recovered_note = (f"the file ends or breaks near byte {pos} of {size} "
+                                  f"({type(e).__name__}); everything before it was recovered")
+        for cid, (topic, schema, enc) in chans.items():
+            out.channels[topic] = {"schema": schema, "encoding": enc, "messages": counts.get(cid, 0)}
+        out.messages = sum(counts.values())
+    if not out.complete and not out.recovered_note:
+        out.recovered_note = "the file has no footer (the run did not finish); everything in it was recovered"
+    if not out.channels and not out.complete:
+        raise RecordingError(f"{p}: nothing readable ({out.recovered_note})")
+    return out
+
+
+def render(s: RecordingSummary) -> str:
+    lines = [f"{s.path}: {s.bytes / 1e6:.1f} MB, {'complete' if s.complete else 'INCOMPLETE'}, "
+             f"{s.messages} messages over {s.duration_s:.2f} s"]
+    if s.recovered_note:
+        lines.append(f"  recovered: {s.recovered_note}")
+    width = max((len(t) for t in s.channels), default=5)
+    for topic, c in sorted(s.channels.items()):
+        lines.append(f"  {topic:<{width}}  {c['schema']:<26} {c['encoding']:<9} {c['messages']:>7}")
+    for name, md in s.metadata.items():
+        for k, v in md.items():
+            lines.append(f"  [{name}] {k} = {v if len(v) < 100 else v[:97] + '...'}")
+    d = s.dropped()
+    lines.append(f"  dropped by the recorder: {'unknown (no end-of-run statistics)' if d is None else d}")
+    return "\n".join(lines)

@@ -1,0 +1,200 @@
+"""Recorder: a bounded queue and a writer thread in front of an MCAP file.
+
+Why a thread: serialising and compressing a VGA RGB-D frame takes milliseconds,
+which the control loop cannot spend. The loop only enqueues (never blocks); a
+full queue drops the message and counts it. Chunks are small (about a second of
+camera data at most), so a run killed mid-way loses at most the chunk being
+written: everything before it is readable (``romeo inspect`` recovers it).
+"""
+
+from __future__ import annotations
+
+import json
+import queue
+import threading
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from romeo_sdk.errors import RomeoError
+
+CHUNK_BYTES = 4 * 1024 * 1024  # ~0.2 s of VGA RGB-D at 15 Hz: the loss bound after a crash
+CHUNK_SECONDS = 1.0  # and at least this often, in log time
+QUEUE_SIZE = 256
+
+
+class RecordingError(RomeoError, OSError):
+    """A recording could not be written or read."""
+
+
+@dataclass
+class RecorderStats:
+    written: int = 0
+    dropped: int = 0
+    per_topic: dict[str, int] = field(default_factory=dict)
+
+
+def _stamp(t: float):
+    from google.protobuf.timestamp_pb2 import Timestamp
+
+    ts = Timestamp()
+    ns = max(0, round(t * 1e9))
+    ts.seconds, ts.nanos = divmod(ns, 1_000_000_000)
+    return ts
+
+
+class Recorder:
+    """``log_*`` from any thread; ``close()`` at the end (or use it as a context manager)."""
+
+    def __init__(self, path: str | Path, metadata: dict[str, Any] | None = None,
+                 chunk_bytes: int = CHUNK_BYTES, queue_size: int = QUEUE_SIZE) -> None:
+        from mcap_protobuf.writer import Writer
+
+        self.path = Path(path)
+        try:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            self._f = self.path.open("wb")
+        except OSError as e:
+            raise RecordingError(f"cannot write the recording {self.path}: {e.strerror}") from None
+        self._writer = Writer(self._f, chunk_size=chunk_bytes)
+        meta = {k: (v if isinstance(v, str) else json.dumps(v, default=str)) for k, v in (metadata or {}).items()}
+        self._writer.add_metadata("romeo", meta)  # first, so a file cut short still says what it is
+        self.stats = RecorderStats()
+        self._q: queue.Queue = queue.Queue(maxsize=queue_size)
+        self._closed = False
+        self._thread = threading.Thread(target=self._run, name="romeo-recorder", daemon=True)
+        self._thread.start()
+
+    # ---------------------------------------------------------------- enqueue
+    def _put(self, kind: str, *payload) -> None:
+        if self._closed:
+            return
+        try:
+            self._q.put_nowait((kind, payload))
+        except queue.Full:
+            self.stats.dropped += 1
+
+    def log_rgbd(self, frame, camera: str = "camera") -> None:
+        self._put("rgbd", frame, camera)
+
+    def log_joints(self, state, topic: str = "/joint_states") -> None:
+        self._put("joints", tuple(state.names), np.asarray(state.position, float).copy(),
+                  np.asarray(state.velocity, float).copy(), float(state.stamp), topic)
+
+    def log_command(self, part: str, names, values, stamp: float, kind: str = "velocity") -> None:
+        self._put("command", part, tuple(names), np.asarray(values, float).copy(), float(stamp), kind)
+
+    def log_transform(self, parent: str, child: str, T: np.ndarray, stamp: float) -> None:
+        self._put("tf", parent, child, np.asarray(T, float).copy(), float(stamp))
+
+    def log_event(self, text: str, stamp: float, level: str = "INFO", name: str = "romeo") -> None:
+        self._put("log", text, float(stamp), level, name)
+
+    # ----------------------------------------------------------------- write
+    def _run(self) -> None:
+        chunk_start = None
+        while True:
+            item = self._q.get()
+            if item is None:
+                return
+            kind, payload = item
+            try:
+                for topic, msg, t in getattr(self, f"_encode_{kind}")(*payload):
+                    self._writer.write_message(topic=topic, message=msg, log_time=round(t * 1e9),
+                                               publish_time=round(t * 1e9))
+                    self.stats.written += 1
+                    self.stats.per_topic[topic] = self.stats.per_topic.get(topic, 0) + 1
+                    chunk_start = t if chunk_start is None else chunk_start
+                    if t - chunk_start >= CHUNK_SECONDS:  # a quiet run's chunk still closes every second
+                        self._cut_chunk()
+                        chunk_start = None
+            except Exception:  # one bad message must not end the recording
+                self.stats.dropped += 1
+
+    def _cut_chunk(self) -> None:
+        """Close the open chunk and hand it to the OS, so a SIGKILL loses at most about a second.
+
+        The size bound alone would hold a joint-state-only run's chunk for minutes. mcap's
+        writer closes chunks by size only; its (name-mangled) finaliser is used when present.
+        """
+        inner = getattr(self._writer, "_writer", None)
+        cut = getattr(inner, "_Writer__finalize_chunk", None)
+        if cut is not None:
+            cut()
+        self._f.flush()
+
+    def _encode_rgbd(self, frame, camera: str):
+        from foxglove_schemas_protobuf.CameraCalibration_pb2 import CameraCalibration
+        from foxglove_schemas_protobuf.RawImage_pb2 import RawImage
+
+        k, t, fid = frame.intrinsics, frame.stamp, f"{camera}_optical"
+        rgb = RawImage(timestamp=_stamp(t), frame_id=fid, width=k.width, height=k.height, encoding="rgb8",
+                       step=3 * k.width, data=np.ascontiguousarray(frame.rgb).tobytes())
+        mm = np.nan_to_num(frame.depth * 1000.0, nan=0.0)
+        depth = RawImage(timestamp=_stamp(t), frame_id=fid, width=k.width, height=k.height, encoding="16UC1",
+                         step=2 * k.width, data=np.clip(np.round(mm), 0, 65535).astype("<u2").tobytes())
+        cal = CameraCalibration(timestamp=_stamp(t), frame_id=fid, width=k.width, height=k.height,
+                                distortion_model="plumb_bob", D=[0.0] * 5, K=k.K.reshape(-1).tolist(),
+                                R=np.eye(3).reshape(-1).tolist(),
+                                P=np.hstack([k.K, np.zeros((3, 1))]).reshape(-1).tolist())
+        yield f"/{camera}/rgb", rgb, t
+        yield f"/{camera}/depth", depth, t
+        yield f"/{camera}/calibration", cal, t
+        yield from self._encode_tf("base_link", fid, frame.T_base_camera, t)
+
+    def _encode_joints(self, names, q, v, t, topic):
+        from foxglove_schemas_protobuf.JointState_pb2 import JointState
+        from foxglove_schemas_protobuf.JointStates_pb2 import JointStates
+
+        msg = JointStates(timestamp=_stamp(t), joints=[
+            JointState(name=n, position=float(a), velocity=float(b)) for n, a, b in zip(names, q, v, strict=True)])
+        yield topic, msg, t
+
+    def _encode_command(self, part, names, values, t, kind):
+        from foxglove_schemas_protobuf.JointState_pb2 import JointState
+        from foxglove_schemas_protobuf.JointStates_pb2 import JointStates
+
+        field = "velocity" if kind == "velocity" else "position"
+        msg = JointStates(timestamp=_stamp(t), joints=[JointState(name=n, **{field: float(x)})
+                                                       for n, x in zip(names, values, strict=True)])
+        yield f"/commands/{part}", msg, t
+
+    def _encode_tf(self, parent, child, T, t):
+        from foxglove_schemas_protobuf.FrameTransform_pb2 import FrameTransform
+        from foxglove_schemas_protobuf.Quaternion_pb2 import Quaternion
+        from foxglove_schemas_protobuf.Vector3_pb2 import Vector3
+
+        from romeo_sdk.geometry import R_to_quat
+
+        q = R_to_quat(T[:3, :3])
+        msg = FrameTransform(timestamp=_stamp(t), parent_frame_id=parent, child_frame_id=child,
+                             translation=Vector3(x=T[0, 3], y=T[1, 3], z=T[2, 3]),
+                             rotation=Quaternion(x=q[0], y=q[1], z=q[2], w=q[3]))
+        yield "/tf", msg, t
+
+    def _encode_log(self, text, t, level, name):
+        from foxglove_schemas_protobuf.Log_pb2 import Log
+
+        levels = {"DEBUG": 1, "INFO": 2, "WARNING": 3, "ERROR": 4, "FATAL": 5}
+        yield "/log", Log(timestamp=_stamp(t), level=levels.get(level, 2), message=text, name=name), t
+
+    # ----------------------------------------------------------------- close
+    def close(self) -> RecorderStats:
+        if self._closed:
+            return self.stats
+        self._closed = True
+        self._q.put(None)
+        self._thread.join(timeout=30)
+        self._writer.add_metadata("romeo.stats", {"written_messages": str(self.stats.written),
+                                                  "dropped_messages": str(self.stats.dropped)})
+        self._writer.finish()
+        self._f.close()
+        return self.stats
+
+    def __enter__(self) -> Recorder:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()

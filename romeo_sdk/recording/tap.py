@@ -1,0 +1,82 @@
+"""RecordingHardware: the backend's interface, passed through, with everything it sees recorded.
+
+It sits between the safety layer and the backend, so it records what the robot
+was actually asked to do (the limited commands), on every backend alike.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from romeo_sdk.hardware import Hardware
+from romeo_sdk.recording.recorder import Recorder
+
+
+class RecordingHardware(Hardware):
+    def __init__(self, inner: Hardware, recorder: Recorder) -> None:
+        self.inner = inner
+        self.recorder = recorder
+        self._last_joint_stamp: dict[tuple[str, ...], float] = {}
+        self._last_frame: dict[str, int] = {}
+
+    @property
+    def clock(self):  # type: ignore[override]
+        return self.inner.clock
+
+    def __getattr__(self, name: str):  # backend-specific extras (render_empty_ms, dt, ...)
+        return getattr(self.inner, name)
+
+    def connect(self) -> None:
+        self.inner.connect()
+        self.recorder.log_event("connected", self.inner.clock.now())
+
+    def disconnect(self) -> None:
+        try:
+            self.recorder.log_event("disconnected", self.inner.clock.now())
+        finally:
+            self.inner.disconnect()
+            self.stats = self.recorder.close()
+
+    def read_joints(self, names: Sequence[str]):
+        st = self.inner.read_joints(names)
+        key = tuple(names)
+        if self._last_joint_stamp.get(key) != st.stamp:  # once per instant, however often it is read
+            self._last_joint_stamp[key] = st.stamp
+            self.recorder.log_joints(st)
+        return st
+
+    def command_velocities(self, names: Sequence[str], velocities: np.ndarray) -> None:
+        self.inner.command_velocities(names, velocities)
+        self.recorder.log_command("velocities", names, velocities, self.inner.clock.now())
+
+    def command_positions(self, names: Sequence[str], targets: np.ndarray, speeds: np.ndarray) -> None:
+        self.inner.command_positions(names, targets, speeds)
+        self.recorder.log_command("positions", names, targets, self.inner.clock.now(), kind="position")
+
+    def command_hand(self, joint: str, fraction: float, speed: float) -> None:
+        self.inner.command_hand(joint, fraction, speed)
+        self.recorder.log_command("hand", [joint], [fraction], self.inner.clock.now(), kind="position")
+
+    def read_hand(self, joint: str) -> float:
+        return self.inner.read_hand(joint)
+
+    def hand_holding(self, joint: str) -> bool:
+        return self.inner.hand_holding(joint)
+
+    def camera_intrinsics(self, camera: str, resolution: str):
+        return self.inner.camera_intrinsics(camera, resolution)
+
+    def read_rgbd(self, camera: str, resolution: str):
+        frame = self.inner.read_rgbd(camera, resolution)
+        if self._last_frame.get(camera) != frame.frame_id:
+            self._last_frame[camera] = frame.frame_id
+            self.recorder.log_rgbd(frame, camera)
+        return frame
+
+    def T_base_frame(self, frame: str) -> np.ndarray:
+        return self.inner.T_base_frame(frame)
+
+    def ground_truth(self):
+        return self.inner.ground_truth()

@@ -1,0 +1,158 @@
+"""Recording to MCAP: Foxglove schemas, CRCs, crash recovery and untrusted files."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from romeo_sdk import open_robot
+from romeo_sdk.cli.main import main
+from romeo_sdk.recording import Recorder
+from romeo_sdk.recording.inspect import summarize
+from romeo_sdk.recording.recorder import RecordingError
+from romeo_sdk.world.door_spec import DoorSpec
+
+
+@pytest.fixture(scope="module")
+def recording(tmp_path_factory):
+    path = tmp_path_factory.mktemp("rec") / "run.mcap"
+    frames = []
+    with open_robot("pybullet", world=DoorSpec.random(2), seed=4, record=path) as r:
+        r.camera.set_resolution("qvga")
+        for i in range(60):
+            r.right_arm.command_velocities({"RElbowYaw": 0.2})
+            r.clock.sleep(0.01)
+            if i % 20 == 0:
+                frames.append(r.camera.read())
+        r.right_hand.set_aperture(0.4)
+        r.clock.sleep(0.05)
+    return path, frames, r.hardware.stats
+
+
+def test_file_reads_back_with_crcs_and_foxglove_schemas(recording):
+    from mcap.reader import make_reader
+    from mcap_protobuf.decoder import DecoderFactory
+
+    path, frames, stats = recording
+    assert stats.dropped == 0 and stats.written > 0
+    with path.open("rb") as f:
+        reader = make_reader(f, validate_crcs=True, decoder_factories=[DecoderFactory()])
+        summary = reader.get_summary()
+        names = {c.topic: summary.schemas[c.schema_id].name for c in summary.channels.values()}
+        assert names["/camera/rgb"] == names["/camera/depth"] == "foxglove.RawImage"
+        assert names["/camera/calibration"] == "foxglove.CameraCalibration"
+        assert names["/joint_states"] == names["/commands/velocities"] == "foxglove.JointStates"
+        assert names["/tf"] == "foxglove.FrameTransform" and names["/log"] == "foxglove.Log"
+        meta = {m.name: m.metadata for m in reader.iter_metadata()}
+        assert meta["romeo"]["robot"] == "romeo" and DoorSpec.from_json(meta["romeo"]["door_spec"]).seed == 2
+        assert meta["romeo.stats"]["dropped_messages"] == "0"
+        depths = [m for _, _, _, m in reader.iter_decoded_messages(topics=["/camera/depth"])]
+    assert len(depths) == len(frames)
+    d = depths[0]
+    assert d.encoding == "16UC1" and (d.width, d.height) == (320, 240)
+    mm = np.frombuffer(d.data, "<u2").reshape(240, 320)
+    ref = np.nan_to_num(frames[0].depth * 1000, nan=0)
+    assert np.max(np.abs(mm.astype(float) - np.round(ref))) <= 1.0  # millimetres, 0 where invalid
+    hand = [m for _, _, _, m in reader_iter(path, "/commands/hand")]
+    assert hand and hand[-1].joints[0].position == pytest.approx(0.4)
+
+
+def reader_iter(path, topic):
+    from mcap.reader import make_reader
+    from mcap_protobuf.decoder import DecoderFactory
+
+    with path.open("rb") as f:
+        yield from make_reader(f, decoder_factories=[DecoderFactory()]).iter_decoded_messages(topics=[topic])
+
+
+def test_inspect_cli_summarises(recording, tmp_path, capsys):
+    path, _, _ = recording
+    out = tmp_path / "s.json"
+    assert main(["inspect", str(path), "--json", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "complete" in text and "foxglove.RawImage" in text and "dropped by the recorder: 0" in text
+
+
+KILL_SCRIPT = """
+import os, signal, sys
+from romeo_sdk import open_robot
+from romeo_sdk.world.door_spec import DoorSpec
+with open_robot("pybullet", world=DoorSpec.random(1), seed=0, record=sys.argv[1]) as r:
+    for i in range(400):
+        r.right_arm.command_velocities({"RElbowYaw": 0.1 if (i // 50) % 2 else -0.1})
+        r.clock.sleep(0.01)
+    os.kill(os.getpid(), signal.SIGKILL)
+"""
+
+
+def test_sigkill_mid_recording_loses_at_most_about_a_second(tmp_path):
+    path = tmp_path / "killed.mcap"
+    proc = subprocess.run([sys.executable, "-c", KILL_SCRIPT, str(path)], timeout=120, capture_output=True)
+    assert proc.returncode == -9
+    s = summarize(path)
+    assert not s.complete and "recovered" in s.recovered_note
+    assert s.end_s >= 4.0 - 1.1  # 4 s were simulated before the kill
+    assert s.channels["/joint_states"]["messages"] > 250
+
+
+def _fuzz_one(data: bytes, path) -> str:
+    path.write_bytes(data)
+    t0 = time.perf_counter()
+    try:
+        s = summarize(path)
+        outcome = "complete" if s.complete else "partial"
+    except RecordingError:
+        outcome = "rejected"
+    assert time.perf_counter() - t0 < 5.0
+    return outcome
+
+
+def test_truncated_and_corrupted_files_are_read_in_part_or_rejected(recording, tmp_path):
+    path, _, _ = recording
+    data = path.read_bytes()
+    rng = np.random.default_rng(0)
+    seen = set()
+    for i, cut in enumerate(rng.integers(0, len(data), 25)):
+        seen.add(_fuzz_one(data[:cut], tmp_path / f"t{i}.mcap"))
+    for i in range(25):
+        buf = bytearray(data)
+        for pos in rng.integers(0, len(buf), 8):
+            buf[pos] ^= 0xFF
+        seen.add(_fuzz_one(bytes(buf), tmp_path / f"c{i}.mcap"))
+    assert "partial" in seen and "rejected" in seen
+
+
+def test_not_a_recording_is_a_clear_error(tmp_path, capsys):
+    bad = tmp_path / "x.mcap"
+    bad.write_text("hello")
+    with pytest.raises(RecordingError, match="not an MCAP file"):
+        summarize(bad)
+    assert main(["inspect", str(tmp_path / "missing.mcap")]) == 2
+    assert "not found" in capsys.readouterr().err
+
+
+def test_a_full_queue_drops_and_counts_instead_of_blocking(tmp_path):
+    rec = Recorder(tmp_path / "q.mcap", {"robot": "test"}, queue_size=2)
+    from romeo_sdk.interfaces.joints import JointState
+
+    st = JointState(("a", "b"), np.zeros(2), np.zeros(2), 0.0)
+    t0 = time.perf_counter()
+    for i in range(5000):
+        rec.log_joints(JointState(st.names, st.position, st.velocity, i * 0.01))
+    assert time.perf_counter() - t0 < 2.0  # never waited on the writer
+    stats = rec.close()
+    assert stats.dropped > 0 and stats.written + stats.dropped == 5000
+
+
+def test_bench_record_cli_writes_figures(tmp_path):
+    import json
+
+    out = tmp_path / "br.json"
+    assert main(["bench", "record", "--seconds", "1", "--json", str(out)]) == 0
+    doc = json.loads(out.read_text())
+    assert doc["tick_ms_recording_off"] > 0 and doc["tick_ms_recording_on"] > 0 and doc["mb_per_min"] > 0
+    assert doc["replay_speed_x"] is None  # not measured: no replay backend yet, and it says so

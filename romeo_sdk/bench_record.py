@@ -44,22 +44,32 @@ def _run(args, record: Path | None) -> tuple[float, int]:
 def run_bench_record(args) -> int:
     from tqdm import tqdm
 
-    with tempfile.TemporaryDirectory() as tmp, tqdm(total=2, desc="record benchmark", unit="run",
+    # off and on runs alternate, and the median of the pairs' ratios is reported: this machine's
+    # load drifts by more than the effect being measured
+    offs, ons, ratios = [], [], []
+    with tempfile.TemporaryDirectory() as tmp, tqdm(total=2 * args.repeats, desc="record benchmark", unit="run",
                                                     file=sys.stderr) as bar:
         path = Path(tmp) / "bench.mcap"
-        off, _ = _run(args, None)
-        bar.update(1)
-        on, dropped = _run(args, path)
-        bar.update(1)
+        for _ in range(args.repeats):
+            off, _ = _run(args, None)
+            bar.update(1)
+            on, dropped = _run(args, path)
+            bar.update(1)
+            offs.append(off)
+            ons.append(on)
+            ratios.append(on / off)
         size = path.stat().st_size
-    out = {"seconds": args.seconds, "camera_hz": args.camera_hz,
+    off, on = float(np.median(offs)), float(np.median(ons))
+    out = {"seconds": args.seconds, "camera_hz": args.camera_hz, "repeats": args.repeats,
            "tick_ms_recording_off": 1000 * off, "tick_ms_recording_on": 1000 * on,
-           "tick_overhead_pct": 100 * (on - off) / off, "mb_per_min": size / 1e6 / args.seconds * 60,
+           "tick_overhead_pct": 100 * (float(np.median(ratios)) - 1),
+           "tick_overhead_pct_per_pair": [100 * (x - 1) for x in ratios],
+           "mb_per_min": size / 1e6 / args.seconds * 60,
            "dropped_messages": dropped, "replay_speed_x": None,
            "replay_note": "the replay backend is not built yet"}
     print(f"tick with recording off {out['tick_ms_recording_off']:.2f} ms, on {out['tick_ms_recording_on']:.2f} ms: "
-          f"overhead {out['tick_overhead_pct']:+.1f} %   [target <= 5 %]")
-    print(f"file size {out['mb_per_min']:.0f} MB per minute (VGA RGB-D at {args.camera_hz:g} Hz, zstd); "
+          f"overhead {out['tick_overhead_pct']:+.1f} % (median of {args.repeats} pairs)   [target <= 5 %]")
+    print(f"file size {out['mb_per_min']:.0f} MB per minute (VGA RGB-D at {args.camera_hz:g} Hz, depth 32FC1, zstd); "
           f"dropped {dropped}")
     print("replay_speed_x: not measured (no replay backend yet)")
     if args.json:

@@ -53,10 +53,9 @@ def test_file_reads_back_with_crcs_and_foxglove_schemas(recording):
         depths = [m for _, _, _, m in reader.iter_decoded_messages(topics=["/camera/depth"])]
     assert len(depths) == len(frames)
     d = depths[0]
-    assert d.encoding == "16UC1" and (d.width, d.height) == (320, 240)
-    mm = np.frombuffer(d.data, "<u2").reshape(240, 320)
-    ref = np.nan_to_num(frames[0].depth * 1000, nan=0)
-    assert np.max(np.abs(mm.astype(float) - np.round(ref))) <= 1.0  # millimetres, 0 where invalid
+    assert d.encoding == "32FC1" and (d.width, d.height) == (320, 240)
+    m = np.frombuffer(d.data, "<f4").reshape(240, 320)
+    assert np.array_equal(m, frames[0].depth, equal_nan=True)  # metres as captured, NaN where invalid
     hand = [m for _, _, _, m in reader_iter(path, "/commands/hand")]
     assert hand and hand[-1].joints[0].position == pytest.approx(0.4)
 
@@ -67,6 +66,26 @@ def reader_iter(path, topic):
 
     with path.open("rb") as f:
         yield from make_reader(f, decoder_factories=[DecoderFactory()]).iter_decoded_messages(topics=[topic])
+
+
+def test_depth_as_16uc1_millimetres(tmp_path):
+    from mcap.reader import make_reader
+    from mcap_protobuf.decoder import DecoderFactory
+
+    from tests.synthetic import door_pose, lever_scene, render
+
+    frame = render(lever_scene(door_pose(), 180)[0], noise=0.0015)
+    rec = Recorder(tmp_path / "mm.mcap", {}, depth_encoding="16UC1")
+    rec.log_rgbd(frame)
+    rec.close()
+    with (tmp_path / "mm.mcap").open("rb") as f:
+        (_, _, _, d), = make_reader(f, decoder_factories=[DecoderFactory()]).iter_decoded_messages(
+            topics=["/camera/depth"])
+    mm = np.frombuffer(d.data, "<u2").reshape(frame.depth.shape)
+    ref = np.nan_to_num(frame.depth * 1000, nan=0)
+    assert d.encoding == "16UC1" and np.max(np.abs(mm - np.round(ref))) <= 1.0  # mm, 0 where invalid
+    with pytest.raises(RecordingError, match="16UC1"):
+        Recorder(tmp_path / "x.mcap", {}, depth_encoding="jpeg")
 
 
 def test_inspect_cli_summarises(recording, tmp_path, capsys):
@@ -152,7 +171,7 @@ def test_bench_record_cli_writes_figures(tmp_path):
     import json
 
     out = tmp_path / "br.json"
-    assert main(["bench", "record", "--seconds", "1", "--json", str(out)]) == 0
+    assert main(["bench", "record", "--seconds", "1", "--repeats", "1", "--json", str(out)]) == 0
     doc = json.loads(out.read_text())
     assert doc["tick_ms_recording_off"] > 0 and doc["tick_ms_recording_on"] > 0 and doc["mb_per_min"] > 0
     assert doc["replay_speed_x"] is None  # not measured: no replay backend yet, and it says so

@@ -178,6 +178,7 @@ def build_parser() -> argparse.ArgumentParser:
     br.add_argument("--seed", type=int, default=0)
     br.add_argument("--seconds", type=float, default=10.0, help="simulated seconds per run")
     br.add_argument("--camera-hz", type=float, default=15.0)
+    br.add_argument("--repeats", type=int, default=3, help="off/on pairs, alternated")
     br.add_argument("--json", help="write the figures here")
     br.set_defaults(fn=cmd_bench_record)
 

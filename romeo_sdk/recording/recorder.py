@@ -49,7 +49,7 @@ class Recorder:
     """``log_*`` from any thread; ``close()`` at the end (or use it as a context manager)."""
 
     def __init__(self, path: str | Path, metadata: dict[str, Any] | None = None,
-                 chunk_bytes: int = CHUNK_BYTES, queue_size: int = QUEUE_SIZE) -> None:
+                 chunk_bytes: int = CHUNK_BYTES, queue_size: int = QUEUE_SIZE, depth_encoding: str = "32FC1") -> None:
         from mcap_protobuf.writer import Writer
 
         self.path = Path(path)
@@ -61,6 +61,9 @@ class Recorder:
         self._writer = Writer(self._f, chunk_size=chunk_bytes)
         meta = {k: (v if isinstance(v, str) else json.dumps(v, default=str)) for k, v in (metadata or {}).items()}
         self._writer.add_metadata("romeo", meta)  # first, so a file cut short still says what it is
+        if depth_encoding not in ("16UC1", "32FC1"):
+            raise RecordingError(f"depth encoding must be 16UC1 (mm) or 32FC1 (m), not {depth_encoding!r}")
+        self.depth_encoding = depth_encoding
         self.stats = RecorderStats()
         self._q: queue.Queue = queue.Queue(maxsize=queue_size)
         self._closed = False
@@ -132,9 +135,14 @@ class Recorder:
         k, t, fid = frame.intrinsics, frame.stamp, f"{camera}_optical"
         rgb = RawImage(timestamp=_stamp(t), frame_id=fid, width=k.width, height=k.height, encoding="rgb8",
                        step=3 * k.width, data=np.ascontiguousarray(frame.rgb).tobytes())
-        mm = np.nan_to_num(frame.depth * 1000.0, nan=0.0)
-        depth = RawImage(timestamp=_stamp(t), frame_id=fid, width=k.width, height=k.height, encoding="16UC1",
-                         step=2 * k.width, data=np.clip(np.round(mm), 0, 65535).astype("<u2").tobytes())
+        if self.depth_encoding == "32FC1":  # metres as captured, NaN = invalid: no conversion pass
+            depth = RawImage(timestamp=_stamp(t), frame_id=fid, width=k.width, height=k.height, encoding="32FC1",
+                             step=4 * k.width, data=np.ascontiguousarray(frame.depth, "<f4").tobytes())
+        else:
+            mm = np.nan_to_num(frame.depth * 1000.0, nan=0.0)
+            depth = RawImage(timestamp=_stamp(t), frame_id=fid, width=k.width, height=k.height,
+                             encoding="16UC1", step=2 * k.width,
+                             data=np.clip(np.round(mm), 0, 65535).astype("<u2").tobytes())
         cal = CameraCalibration(timestamp=_stamp(t), frame_id=fid, width=k.width, height=k.height,
                                 distortion_model="plumb_bob", D=[0.0] * 5, K=k.K.reshape(-1).tolist(),
                                 R=np.eye(3).reshape(-1).tolist(),

@@ -112,7 +112,8 @@ def _versions() -> dict[str, str]:
     from importlib import metadata
 
     out = {}
-    for dist in ("romeo-sdk", "romeo-backend-pybullet", "placo", "open3d", "pybullet", "mcap", "numpy"):
+    backends = sorted({info.distribution for info in installed_backends().values() if info.distribution})
+    for dist in ("romeo-sdk", *backends, "placo", "pin", "open3d", "mcap", "numpy"):
         try:
             out[dist] = metadata.version(dist)
         except metadata.PackageNotFoundError:

@@ -105,7 +105,7 @@ def run_start(seed: int, index: int, mode: str, timeout: float = 5.0,
             target = (gt.T_base_hand()[:3, 3] + T_goal[:3, 3]) / 2  # start and goal both in view
             ik.aim(cam.frame, T_frame_optical(cam), head.joints[:3], target)  # neck yaw, pitch, head pitch
             gt.set_joint_positions(ik.positions(head.joints[:3]))
-            visual = VisualHandPose(robot, loop)
+            visual = VisualHandPose(robot, loop, fk_until_seen=True)
             loop.hand_pose = visual
         # judged on the true hand: 1 mm / 1 deg on truth, 5 mm / 2 deg otherwise; the servo
         # itself aims tighter (2 mm / 1 deg) so a measurement's own error has room
@@ -156,7 +156,7 @@ def run_servo_eval(args) -> int:
     out["time_to_converge_s_median"] = out.pop("time_to_converge_s_median_truth")
     out["unreachable_starts"] = sum(1 for r in rows if r["mode"] == "truth" and not r["reachable"])
     vis = [r for r in rows if r["mode"] == "visual" and r["reachable"]]
-    seen = [r for r in vis if r["outcome"] != "no_marker"]
+    seen = [r for r in vis if r["marker_detections"]]
     out["visual_marker_unseen_at_start"] = len(vis) - len(seen)
     out["converged_rate_visual_when_seen"] = (sum(r["converged"] for r in seen) / len(seen)) if seen else None
     out["runs"] = rows

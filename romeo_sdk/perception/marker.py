@@ -153,17 +153,19 @@ class VisualHandPose:
     real one runs at 15-30 Hz). Each detection fixes the correction
     ``T_visual @ inv(T_fk)``; between detections the hand pose is forward
     kinematics with that correction, so the loop runs every tick and the
-    encoders' bias is removed each time the camera sees the marker.
+    encoders' bias is removed each time the camera sees the marker. Before the
+    first sighting it raises, or with ``fk_until_seen`` it returns plain FK.
     """
 
-    def __init__(self, robot, loop, marker: str = "wrist", rate_hz: float = 10.0, resolution: str = "qvga",
-                 max_reprojection_px: float = 2.0) -> None:
+    def __init__(self, robot, loop, marker: str = "wrist", rate_hz: float = 10.0, resolution: str = "vga",
+                 max_reprojection_px: float = 2.0, fk_until_seen: bool = False) -> None:
         spec = robot.profile.markers[marker]
         self.robot, self.loop, self.spec = robot, loop, spec
         self.detector = MarkerDetector(spec)
         self.period = 1.0 / rate_hz
         self.max_err = max_reprojection_px
         self.resolution = resolution
+        self.fk_until_seen = fk_until_seen
         self.correction: np.ndarray | None = None
         self.last_seen = -np.inf
         self.last_read = -np.inf
@@ -179,7 +181,9 @@ class VisualHandPose:
             self.last_read = now
             self._look(T_fk)
         if self.correction is None:
-            raise PerceptionInputError("the wrist marker has not been seen: is the hand in the camera's view?")
+            if not self.fk_until_seen:
+                raise PerceptionInputError("the wrist marker has not been seen: is the hand in the camera's view?")
+            return T_fk  # until the marker is seen, FK steers the hand (toward a goal the head looks at)
         return self.correction @ T_fk
 
     def _look(self, T_fk: np.ndarray) -> None:

@@ -120,7 +120,11 @@ def so3_log(R: np.ndarray) -> np.ndarray:
     return th * w / (2.0 * np.sin(th))
 
 
+def rotation_angle(R_a: np.ndarray, R_b: np.ndarray) -> float:
+    """Geodesic distance (rad) between two rotations."""
+    return float(np.linalg.norm(so3_log(R_a.T @ R_b)))
+
+
 def pose_error(T_a: np.ndarray, T_b: np.ndarray) -> tuple[float, float]:
     """Distance (m) and rotation angle (rad) between two poses."""
-    return (float(np.linalg.norm(T_b[:3, 3] - T_a[:3, 3])),
-            float(np.linalg.norm(so3_log(T_a[:3, :3].T @ T_b[:3, :3]))))
+    return float(np.linalg.norm(T_b[:3, 3] - T_a[:3, 3])), rotation_angle(T_a[:3, :3], T_b[:3, :3])

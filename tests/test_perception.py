@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 
 from romeo_sdk.errors import PerceptionInputError, RomeoError
+from romeo_sdk.evaluation.handle_error import ground_truth_error
 from romeo_sdk.geometry import make_T
 from romeo_sdk.perception import HandleLocalizer, SeedLocalizer, Status, Track, make_localizer
-from romeo_sdk.perception.localizer import ground_truth_error
 from tests.synthetic import VGA, Box, Cylinder, Plane, door_pose, lever_scene, render
 
 

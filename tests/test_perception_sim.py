@@ -9,10 +9,10 @@ import pytest
 
 from romeo_sdk import open_robot
 from romeo_sdk.cli.main import main
+from romeo_sdk.evaluation.handle_error import ground_truth_error
 from romeo_sdk.evaluation.perception_eval import render_view, sample_view
 from romeo_sdk.geometry import inv_T
 from romeo_sdk.perception import HandleLocalizer, Status
-from romeo_sdk.perception.localizer import ground_truth_error
 from romeo_sdk.world.door_spec import DoorSpec
 from tests.conftest import mesh_handle_dirs
 

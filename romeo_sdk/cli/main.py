@@ -111,8 +111,8 @@ def cmd_snapshot(args: argparse.Namespace) -> int:
             print(f"handle: {est.summary()}")
             T_true = None
             if gt is not None:
+                from romeo_sdk.evaluation.handle_error import ground_truth_error
                 from romeo_sdk.geometry import inv_T
-                from romeo_sdk.perception.localizer import ground_truth_error
 
                 T_true = inv_T(frame.T_base_camera) @ gt.T_base_handle()
                 if est.ok:

@@ -106,9 +106,4 @@ def servo(loop: ArmLoop, goal: Callable[[], np.ndarray] | np.ndarray, cfg: PBVSC
         loop.send(res)
 
 
-def offset_goal(T_base_handle: np.ndarray, T_handle_goal: np.ndarray) -> np.ndarray:
-    """``handle ∘ offset``: the hand goal from a handle estimate and an offset in the handle frame."""
-    return T_base_handle @ T_handle_goal
-
-
-__all__ = ["AdaptiveGain", "PBVSConfig", "offset_goal", "pbvs_twist", "servo"]
+__all__ = ["AdaptiveGain", "PBVSConfig", "pbvs_twist", "servo"]

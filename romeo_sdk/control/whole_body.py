@@ -273,27 +273,33 @@ class WholeBodyController:
         v = np.clip(v, (self.lower[:nj] - q_meas) / self.dt, (self.upper[:nj] - q_meas) / self.dt)
         v = np.clip(v, -self.vmax[:nj], self.vmax[:nj])
         head = {n: r.get_joint(n) for n in self.head_joints} if self.gaze_task is not None else {}
-        pe, oe = pose_error(self.T_base_tip(), T_goal)
-        res = ControlResult(True, names, v, head, pe, oe, self._active(q1, v), solve_s=dt_solve)
+        T_tip = self.T_base_tip()
+        pe, oe = pose_error(T_tip, T_goal)
+        # the distance and CoM checks cost as much as the solve: only look for what blocked the
+        # hand when this tick's step fell short
+        sp, so = pose_error(T_tip, T_step)
+        short = sp > 1e-4 or so > 1e-3
+        res = ControlResult(True, names, v, head, pe, oe, self._active(q1, v, geometric=short), solve_s=dt_solve)
         # leave the model where it was measured; the next tick re-seats it anyway
         self.set_state(dict(zip(names, q_meas, strict=True)), h0)
         return res
 
-    def _active(self, q: np.ndarray, v: np.ndarray | None = None) -> list[str]:
-        """Constraints at their bound: joint limits, joint speeds, collision pairs, the CoM."""
+    def _active(self, q: np.ndarray, v: np.ndarray | None = None, geometric: bool = True) -> list[str]:
+        """Constraints at their bound: joint limits, joint speeds, and (``geometric``) collision
+        pairs and the CoM."""
         out = []
         for i, name in enumerate(self.joint_names):
             if q[i] <= self.lower[i] + 1e-3 or q[i] >= self.upper[i] - 1e-3:
                 out.append(f"{name} at its position limit")
             elif v is not None and abs(v[i]) >= self.vmax[i] * 0.999:
                 out.append(f"{name} at its velocity limit")
-        if self.collisions is not None:
+        if geometric and self.collisions is not None:
             for d in self.robot.distances():
                 if d.min_distance <= self.profile.whole_body.self_collision_margin + 0.002:
                     cm = self.robot.collision_model.geometryObjects
                     out.append(f"self-collision {cm[d.objA].name[:-2]}/{cm[d.objB].name[:-2]} "
                                f"at {1000 * d.min_distance:.0f} mm")
-        if self.com is not None:
+        if geometric and self.com is not None:
             c = self.robot.com_world()[:2]
             if _inside_distance(self.support, c) <= self.profile.whole_body.com_margin + 1e-3:
                 out.append("centre of mass at the support polygon's margin")

@@ -25,14 +25,13 @@ from pathlib import Path
 import numpy as np
 
 from romeo_sdk.errors import RomeoError
+from romeo_sdk.evaluation.handle_error import ground_truth_error
 from romeo_sdk.figures import write_figures
 from romeo_sdk.geometry import inv_T, make_T, rot_z
 from romeo_sdk.perception import make_localizer
-from romeo_sdk.perception.localizer import ground_truth_error
 from romeo_sdk.world.door_spec import DoorSpec, RobotPlacement
 
 DETECT_MM = 20.0  # an ok estimate within this of the truth counts as a detection
-KINDS = ("plain", "hand", "no_handle")
 
 
 @dataclass
@@ -130,7 +129,7 @@ def render_view(view: View, noise: bool, frames: int):
         else:
             a = math.radians(view.azimuth_deg)
             e = math.radians(view.elevation_deg)
-            target = hp[3] if view.kind == "plain" else _away_point(view, T_world_handle)
+            target = hp[3] if view.kind == "plain" else _away_point(view)
             eye = target + view.distance * np.array([math.cos(e) * math.cos(a), math.cos(e) * math.sin(a),
                                                      math.sin(e)])
             eye[2] = float(np.clip(eye[2], 0.35, 2.1))
@@ -160,7 +159,7 @@ def render_view(view: View, noise: bool, frames: int):
         return seq, lead, T_cam_handle, info
 
 
-def _away_point(view: View, T_world_handle: np.ndarray) -> np.ndarray:
+def _away_point(view: View) -> np.ndarray:
     """A point of the door panel well away from the handle (toward the hinge, lower)."""
     s = view.spec
     y = s.hinge_sign * s.width * 0.3

@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import math
 import sys
-from dataclasses import dataclass
 
 import numpy as np
 
@@ -26,14 +25,6 @@ from romeo_sdk.control.motion import MoveReport
 from romeo_sdk.errors import PerceptionInputError, RomeoError
 from romeo_sdk.figures import write_figures
 from romeo_sdk.geometry import make_T, pose_error, so3_exp
-
-
-@dataclass
-class Start:
-    index: int
-    seed: int
-    q_start: dict[str, float]
-    T_handle_goal: np.ndarray
 
 
 def _sample(seed: int, index: int):

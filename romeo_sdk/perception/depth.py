@@ -64,13 +64,6 @@ def check_frame(frame: RGBDFrame) -> np.ndarray:
     return depth
 
 
-def points_at(depth: np.ndarray, k: CameraIntrinsics, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
-    """3D points (N, 3, camera frame) of the given pixels."""
-    X, Y = ray_grid(k)
-    z = depth[rows, cols].astype(np.float64)
-    return np.column_stack([X[rows, cols] * z, Y[rows, cols] * z, z])
-
-
 def project(points: np.ndarray, k: CameraIntrinsics) -> np.ndarray:
     """Pixel coordinates (N, 2: u, v) of camera-frame points."""
     z = points[:, 2]

@@ -17,7 +17,6 @@ the axis end. Only the front of the grip is visible, so:
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -180,7 +179,3 @@ def heights(depth: np.ndarray, k: CameraIntrinsics, plane: DoorPlane, rows: slic
     Xw, Yw = X[rows, cols][::step, ::step], Y[rows, cols][::step, ::step]
     z = depth[rows, cols][::step, ::step]
     return z * (n[0] * Xw + n[1] * Yw + n[2]) + np.float32(plane.d)
-
-
-def axis_angle_deg(a: np.ndarray, b: np.ndarray) -> float:
-    return math.degrees(math.acos(min(1.0, abs(float(a @ b)) / (np.linalg.norm(a) * np.linalg.norm(b)))))

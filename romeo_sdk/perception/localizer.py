@@ -26,7 +26,7 @@ from __future__ import annotations
 import math
 import re
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import cv2
 import numpy as np
@@ -37,7 +37,7 @@ from romeo_sdk.perception import plane as planes
 from romeo_sdk.perception.depth import check_frame, project, ray_grid
 from romeo_sdk.perception.estimate import DoorPlane, HandleEstimate, Status, Track
 from romeo_sdk.perception.lever import LeverFit, LeverLimits, fit_lever, heights
-from romeo_sdk.perception.se3_filter import SE3Filter, SE3FilterConfig, rotation_angle
+from romeo_sdk.perception.se3_filter import SE3Filter, SE3FilterConfig
 
 
 @dataclass
@@ -449,20 +449,7 @@ def _tally(reasons: list[str]) -> str:
 
 
 def _with_time(est: HandleEstimate, elapsed: float) -> HandleEstimate:
-    from dataclasses import replace
-
     return replace(est, elapsed_s=elapsed)
 
 
-def ground_truth_error(est: HandleEstimate, T_camera_handle_true: np.ndarray) -> dict[str, float]:
-    """Errors of an estimate against a true handle frame (evaluation only)."""
-    T = est.T_camera_handle
-    return {
-        "position_mm": 1000 * float(np.linalg.norm(T[:3, 3] - T_camera_handle_true[:3, 3])),
-        "axis_deg": math.degrees(math.acos(np.clip(T[:3, 0] @ T_camera_handle_true[:3, 0], -1, 1))),
-        "normal_deg": math.degrees(math.acos(np.clip(T[:3, 2] @ T_camera_handle_true[:3, 2], -1, 1))),
-        "rotation_deg": math.degrees(rotation_angle(T[:3, :3], T_camera_handle_true[:3, :3])),
-    }
-
-
-__all__ = ["HandleLocalizer", "LocalizerConfig", "ground_truth_error"]
+__all__ = ["HandleLocalizer", "LocalizerConfig"]

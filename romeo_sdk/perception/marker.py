@@ -167,7 +167,6 @@ class VisualHandPose:
         self.resolution = resolution
         self.fk_until_seen = fk_until_seen
         self.correction: np.ndarray | None = None
-        self.last_seen = -np.inf
         self.last_read = -np.inf
         self.detections = 0
         self.misses = 0
@@ -197,5 +196,4 @@ class VisualHandPose:
         T_base_marker = frame.T_base_camera @ det.T_camera_marker
         T_base_hand = T_base_marker @ inv_T(T_frame_marker(self.spec)) @ self._T_frame_tip
         self.correction = T_base_hand @ inv_T(T_fk)
-        self.last_seen = self.robot.clock.now()
         self.detections += 1

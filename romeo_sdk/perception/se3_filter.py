@@ -16,17 +16,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from romeo_sdk.geometry import so3_exp, so3_log
+from romeo_sdk.geometry import rotation_angle, so3_exp, so3_log
 from romeo_sdk.perception.estimate import Track
-
-rotation_log = so3_log
-rotation_exp = so3_exp
-
-
-def rotation_angle(R_a: np.ndarray, R_b: np.ndarray) -> float:
-    """Geodesic distance (rad) between two rotations."""
-    c = (np.trace(R_a.T @ R_b) - 1.0) / 2.0
-    return math.acos(max(-1.0, min(1.0, float(c))))
 
 
 @dataclass
@@ -81,7 +72,7 @@ class SE3Filter:
         T = self.T.copy()
         T[:3, 3] += gp * (T_meas[:3, 3] - T[:3, 3])
         R = T[:3, :3]
-        R = R @ rotation_exp(gr * rotation_log(R.T @ T_meas[:3, :3]))
+        R = R @ so3_exp(gr * so3_log(R.T @ T_meas[:3, :3]))
         u, _, vt = np.linalg.svd(R)  # keep it a rotation despite rounding
         T[:3, :3] = u @ vt
         self.T = T

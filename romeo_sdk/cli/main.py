@@ -142,6 +142,12 @@ def build_parser() -> argparse.ArgumentParser:
 
     sub.add_parser("backends", help="list the installed backends").set_defaults(fn=cmd_backends)
 
+    dp = sub.add_parser("door", help="open (and --close) a door: the door app, live phase progress, JSON report")
+    from apps.door_opening.cli import add_arguments as door_arguments
+
+    door_arguments(dp)
+    dp.set_defaults(fn=cmd_door)
+
     sp = sub.add_parser("snapshot", help="write camera RGB, depth and an overview PNG of a door scene")
     sp.add_argument("--backend", default="pybullet", help="backend URI (default: pybullet)")
     g = sp.add_mutually_exclusive_group()
@@ -202,6 +208,16 @@ def build_parser() -> argparse.ArgumentParser:
     pe.add_argument("--json", default="out/eval_perception.json", help="write the figures here")
     pe.add_argument("--png", help="report image (default: next to the JSON)")
     pe.set_defaults(fn=cmd_eval_perception)
+    de = esub.add_parser("door", help="the door app on N random doors, judged from ground truth (JSON + PNG)")
+    de.add_argument("--doors", type=int, default=20)
+    de.add_argument("--seed", type=int, default=0)
+    de.add_argument("--workers", type=int, default=2, help="parallel processes")
+    de.add_argument("--mode", choices=["ours", "seed", "both"], default="ours",
+                    help="the app, the 2017 recipe, or both on the same doors")
+    de.add_argument("--close", action="store_true", help="also close each door and judge that")
+    de.add_argument("--handles", help="folder of mesh-handle folders (default: ../shared/handles or $ROMEO_HANDLES)")
+    de.add_argument("--json", default="out/eval_door.json")
+    de.set_defaults(fn=cmd_eval_door)
     se = esub.add_parser("servo", help="PBVS convergence from random starts to random handle offsets")
     se.add_argument("--starts", type=int, default=50)
     se.add_argument("--seed", type=int, default=0)
@@ -241,6 +257,18 @@ def cmd_eval_servo(args: argparse.Namespace) -> int:
     from romeo_sdk.evaluation.servo_eval import run_servo_eval
 
     return run_servo_eval(args)
+
+
+def cmd_door(args: argparse.Namespace) -> int:
+    from apps.door_opening.cli import run
+
+    return run(args)
+
+
+def cmd_eval_door(args: argparse.Namespace) -> int:
+    from romeo_sdk.evaluation.door_eval import run_door_eval
+
+    return run_door_eval(args)
 
 
 def cmd_eval_perception(args: argparse.Namespace) -> int:

@@ -198,6 +198,17 @@ class WholeBodyController:
     def T_base(self, frame: str) -> np.ndarray:
         return self.robot.get_T_world_frame(frame).copy()
 
+    def set_posture_weight(self, weight: float) -> None:
+        """How hard the posture reference pulls (default: ``config.posture_weight``, barely at all).
+
+        A caller that has planned a configuration for what comes next (an arc
+        the hand must follow) raises it, so the QP's greedy steps drift toward
+        that configuration instead of running a joint into its limit.
+        """
+        if not (math.isfinite(weight) and weight >= 0):
+            raise ControlError(f"posture weight must be a finite number >= 0, got {weight}")
+        self.posture.configure("posture", "soft", float(weight))
+
     def reset_posture(self, q: dict[str, float] | None = None) -> None:
         """Regularise toward ``q`` (default: the current configuration) from now on."""
         self.q_ref = dict(q) if q is not None else {j: self.robot.get_joint(j) for j in self.joint_names}

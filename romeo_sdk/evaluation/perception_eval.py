@@ -169,7 +169,7 @@ def _away_point(view: View) -> np.ndarray:
 def _hand_scene(robot, gt, T_world_base, hp, view: View):
     """IK for the hand (arm and trunk), then the head aimed at the grip; the lead-in frames
     show the arm at rest, the trunk and head already where they will be."""
-    from romeo_sdk.evaluation.scene_ik import SceneIK
+    from romeo_sdk.control.ik import KinematicIK
     from romeo_sdk.parts.camera import T_frame_optical
 
     prof = robot.profile
@@ -197,7 +197,7 @@ def _hand_scene(robot, gt, T_world_base, hp, view: View):
     best = None
     for start in ("ready", "rest"):
         for w in (0.3, 0.05, 0.0):
-            ik = SceneIK(robot.model)
+            ik = KinematicIK(robot.model)
             ik.set(prof.postures.get(start, {}))
             err = ik.reach(arm.tip_frame, joints, make_T(R, p_tip), rot_weight=w)
             if best is None or err < best[0] - 1e-4:

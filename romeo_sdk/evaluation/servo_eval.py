@@ -40,11 +40,11 @@ def _sample(seed: int, index: int):
 
 def _goal(robot, gt, p_offset: np.ndarray, rng) -> np.ndarray:
     """``handle ∘ offset`` with the hand held as in the ready posture, turned up to ~15 deg."""
-    from romeo_sdk.evaluation.scene_ik import SceneIK
+    from romeo_sdk.control.ik import KinematicIK
 
     prof = robot.profile
     arm = next(iter(prof.arms.values()))
-    ik = SceneIK(robot.model)
+    ik = KinematicIK(robot.model)
     ik.set({**prof.postures.get("rest", {}), **prof.postures["ready"]})
     R_ready = ik.T_base(arm.tip_frame)[:3, :3]
     T_bh = gt.T_base_handle()
@@ -53,9 +53,9 @@ def _goal(robot, gt, p_offset: np.ndarray, rng) -> np.ndarray:
 
 def run_start(seed: int, index: int, mode: str, timeout: float = 5.0,
               gain: tuple[float, float, float] = (1.5, 0.12, 8.0)) -> dict:
+    from romeo_sdk.control.ik import KinematicIK
     from romeo_sdk.control.motion import ArmLoop
     from romeo_sdk.control.pbvs import AdaptiveGain, PBVSConfig, servo
-    from romeo_sdk.evaluation.scene_ik import SceneIK
     from romeo_sdk.registry import open_robot
 
     vseed, spec, p_off, rng = _sample(seed, index)
@@ -74,7 +74,7 @@ def run_start(seed: int, index: int, mode: str, timeout: float = 5.0,
         w *= math.radians(rng.uniform(0, 15)) / np.linalg.norm(w)
         T_start = make_T(so3_exp(w) @ T_goal[:3, :3], T_goal[:3, 3] + d)
         joints = (*arm.joints, *arm.whole_body_joints)
-        ik = SceneIK(robot.model)
+        ik = KinematicIK(robot.model)
         ik.set({**prof.postures.get("rest", {}), **ready})
         ik.reach(arm.tip_frame, joints, T_start, rot_weight=1.0, iterations=400)
         start_err = sum(pose_error(ik.T_base(arm.tip_frame), T_start) * np.array([1.0, 0.05]))

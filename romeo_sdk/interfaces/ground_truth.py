@@ -44,6 +44,10 @@ class GroundTruth(ABC):
         """True while the simulator's grasp holds the handle."""
 
     @abstractmethod
+    def self_collisions(self) -> list[tuple[str, str]]:
+        """Pairs of the profile's self-collision links that touch right now (an evaluator's check)."""
+
+    @abstractmethod
     def overview_image(self, width: int = 800, height: int = 600) -> np.ndarray:
         """A third-person RGB view (uint8 HxWx3) of robot and door, for people to look at."""
 

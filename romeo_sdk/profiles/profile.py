@@ -81,6 +81,9 @@ class GripperSpec:
     grasp_region_half_extents: tuple[float, float, float]
     grasp_axis: tuple[float, float, float] = (0.0, 0.0, 1.0)
     grasp_max_angle_deg: float = 45.0
+    # the hand pre-shaped for a grasp, and points bounding it in the tip frame (kept clear of surfaces)
+    preshape_aperture: float = 1.0
+    preshape_points: tuple[tuple[float, float, float], ...] = ()
 
 
 @dataclass(frozen=True)
@@ -165,7 +168,9 @@ def parse_profile(data: dict[str, Any], source: str = "<dict>") -> RobotProfile:
             n: GripperSpec(n, g["joint"], g["link"], float(g.get("speed", 1.0)),
                            tuple(g["grasp_region_center"]), tuple(g["grasp_region_half_extents"]),
                            tuple(g.get("grasp_axis", (0.0, 0.0, 1.0))),
-                           float(g.get("grasp_max_angle_deg", 45.0)))
+                           float(g.get("grasp_max_angle_deg", 45.0)),
+                           float(g.get("preshape_aperture", 1.0)),
+                           tuple(tuple(float(c) for c in pt) for pt in g.get("preshape_points", ())))
             for n, g in data.get("grippers", {}).items()
         }
         heads = {n: HeadSpec(n, tuple(h["joints"])) for n, h in data.get("heads", {}).items()}

@@ -35,6 +35,7 @@ class LatchSpec:
     spring_stiffness: float = 0.8  # N m / rad, handle return spring
     spring_preload: float = 0.25  # N m holding the handle against its rest stop
     holding_torque: float = 300.0  # N m the engaged bolt resists
+    locked: bool = False  # a key lock: turning the handle never frees the door
 
 
 @dataclass
@@ -148,9 +149,17 @@ class DoorSpec:
         1.02) m, inset U(0.06, 0.08) m, lever U(0.09, 0.15) m, grip diameter
         U(0.015, 0.025) m, stand-off U(0.03, 0.10) m, turning down. With
         ``mesh_handle_dirs``, a share ``mesh_share`` of doors gets one of those
-        meshes instead of a procedural lever. The robot stands with the grip
-        U(0.33, 0.40) m ahead, U(-0.04, 0.04) m right of its right shoulder
-        line, heading U(-8, 8) deg off the door normal.
+        meshes instead of a procedural lever.
+
+        The robot stands where it can follow the handle's arc (NOTES 3: a 20
+        deg pull is ~25 cm along the arc, more than the arm brings back in
+        front of the chest). For a hinge on its right the grip is U(0.44,
+        0.48) m ahead and U(-0.02, 0.04) m right of its right shoulder line,
+        heading U(-3, 3) deg off the door normal; for a hinge on its left (the
+        hand pulls across the body) U(0.38, 0.42) m ahead, U(0.19, 0.25) m
+        right, and turned U(17, 23) deg to its right, away from the swing.
+        (Chosen with the door app's own planner over the whole arc, 12 doors
+        per setting; straight ahead at 0.33-0.40 m, fewer than half reached.)
         """
         rng = np.random.default_rng(seed)
         u = lambda a, b: float(rng.uniform(a, b))  # noqa: E731
@@ -161,9 +170,12 @@ class DoorSpec:
             latch=LatchSpec(unlock_angle=u(25, 45) * DEG),
             handle=HandleSpec(height=u(0.92, 1.02), inset=u(0.06, 0.08), lever_length=u(0.09, 0.15),
                               grip_diameter=u(0.015, 0.025), standoff=u(0.03, 0.10)),
-            robot=RobotPlacement(forward=u(0.33, 0.40), lateral=u(-0.04, 0.04), yaw=u(-8, 8) * DEG),
             seed=seed,
         )
+        if spec.hinge_side == "left":
+            spec.robot = RobotPlacement(forward=u(0.38, 0.42), lateral=u(0.19, 0.25), yaw=u(-23, -17) * DEG)
+        else:
+            spec.robot = RobotPlacement(forward=u(0.44, 0.48), lateral=u(-0.02, 0.04), yaw=u(-3, 3) * DEG)
         use_mesh = rng.random() < mesh_share
         pick = int(rng.integers(0, 1 << 30))
         if mesh_handle_dirs and use_mesh:

@@ -97,6 +97,19 @@ class PyBulletGroundTruth(GroundTruth):
         tip = next(iter(self._hw.profile.arms.values())).tip_frame
         return self._hw.T_base_frame(tip)
 
+    def self_collisions(self) -> list[tuple[str, str]]:
+        hw = self._hw
+        wb = hw.profile.whole_body
+        out = []
+        for a in wb.self_collision_links:
+            for b in wb.self_collision_against:
+                ia, ib = hw.link_index.get(a), hw.link_index.get(b)
+                if ia is None or ib is None:
+                    continue
+                if hw.p.getClosestPoints(hw.robot, hw.robot, 0.0, ia, ib):
+                    out.append((a, b))
+        return out
+
     def grasped(self) -> bool:
         return self._hw.grasp_cid is not None
 

@@ -9,7 +9,7 @@ Latch rule (checked every physics step): while engaged, the hinge motor holds
 the door with ``latch.holding_torque``; it releases once the handle is turned
 to ``unlock_angle``, and engages again when the door is back within
 ``LATCH_ZONE`` of closed with the handle below the unlock angle (the bolt snaps
-into the strike plate). The handle's return spring is a torque
+into the strike plate). A ``locked`` latch never releases. The handle's return spring is a torque
 ``-(preload + k*angle) - c*rate``, its rest stop the joint's lower limit.
 """
 
@@ -240,7 +240,7 @@ class DoorWorld:
         """Latch and handle spring, once per physics step (before stepSimulation)."""
         p, s = self.p, self.spec
         (hinge, _, _, _), (handle, handle_rate, _, _) = p.getJointStates(self.door, [self.HINGE, self.HANDLE])
-        unlocked = handle >= s.latch.unlock_angle
+        unlocked = handle >= s.latch.unlock_angle and not s.latch.locked
         if self.latched and unlocked:
             self.latched = False
             self._apply_latch()

@@ -1,8 +1,11 @@
-"""Inverse kinematics for *building* evaluation scenes (a hand on the handle, a head aimed at it).
+"""Kinematic inverse kinematics: damped least squares on pinocchio, joint limits clamped.
 
-Scenes are teleported into place, so this is plain damped least squares on
-pinocchio's kinematics, with joint limits clamped; the robot's own motion goes
-through the whole-body QP and the safety layer instead.
+Two users. Apps *plan* with it (is this grasp, and the arc after it,
+reachable? which joint configuration should the arm start the QP from?),
+because the whole-body QP is a local method that can stall at a wrist limit
+a different elbow would have avoided. Evaluations *build scenes* with it (a
+hand on the handle, a head aimed at it) and teleport them. It never moves the
+robot: motion goes through the QP and the safety layer.
 """
 
 from __future__ import annotations
@@ -12,7 +15,7 @@ import numpy as np
 from romeo_sdk.model import KinematicModel
 
 
-class SceneIK:
+class KinematicIK:
     def __init__(self, model: KinematicModel) -> None:
         import pinocchio as pin
 

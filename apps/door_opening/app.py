@@ -1,0 +1,761 @@
+"""DoorOpeningApp: the 2017 door sequence as an explicit state machine on ``romeo_sdk`` interfaces.
+
+Phases (each ends on a check from the robot's own sensors, never ground truth):
+
+=========  ===============================================  ==========================
+phase      what it does                                     its closing check
+=========  ===============================================  ==========================
+look       head to the profile's look posture               head error < 4 deg
+localize   perceive the handle until frames agree           estimate ok, confident
+approach   arm to ready, then hand to the pre-grasp pose     QP reached it
+pbvs       servo the hand onto ``handle ∘ pre-grasp``        1 mm-level convergence
+over       palm over the grip                               reached
+grasp      close while pressing on the grip                 aperture stalls on the grip
+unlatch    turn the lever about its perceived axis          lever angle (perceived)
+pull       tug, then swing along the door's arc             door-plane angle (perceived)
+release    open the hand                                    aperture open
+retract    hand off the door, arm to rest                   joints at rest
+=========  ===============================================  ==========================
+
+With ``close``: ``close_approach``, ``close_grasp``, ``push`` back along the arc,
+``close_release`` and ``close_retract``.
+
+Failures: a grasp that misses or slips goes back to ``over`` (bounded by
+``grasp_retries``); a door that does not move after the tug is turned once
+more, then the app releases and aborts. An abort always stops the arm, opens
+the hand and backs away from the door with kinematics only: a lost handle or
+an unreachable pose never leads to motion aimed at a guess.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import time
+from collections.abc import Callable
+
+import numpy as np
+
+from romeo_sdk.control.ik import KinematicIK
+from romeo_sdk.control.motion import ArmLoop
+from romeo_sdk.control.pbvs import PBVSConfig, servo
+from romeo_sdk.control.posture import drive_to
+from romeo_sdk.errors import RomeoError
+from romeo_sdk.geometry import pose_error
+from romeo_sdk.perception import make_localizer
+
+from .config import DoorAppConfig
+from .door_meter import DoorAngleMeter
+from .episode import EpisodeResult, PhaseError, PhaseRecord
+from .geometry import DoorGeometry, angle_between, rotation_about_line
+
+OPEN_PHASES = ("look", "localize", "approach", "pbvs", "over", "grasp", "unlatch", "pull", "release", "retract")
+CLOSE_PHASES = ("close_approach", "close_grasp", "push", "close_release", "close_retract")
+
+_DEBUG = bool(__import__("os").environ.get("ROMEO_DOOR_DEBUG"))
+PhaseHook = Callable[[str, str, str], None]  # (phase, event start|ok|failed|retry, detail)
+
+
+def _reason_kind(reason: str) -> str:
+    """A localizer reason without its numbers, so the most frequent one can be reported."""
+    import re
+
+    return re.sub(r"[-+]?\d+(\.\d+)?", "#", reason)
+
+
+class DoorOpeningApp:
+    def __init__(self, robot, config: DoorAppConfig | None = None, on_phase: PhaseHook | None = None,
+                 before_phase: Callable[[str], None] | None = None, on_tick: Callable[[str], None] | None = None
+                 ) -> None:
+        self.robot = robot
+        self.cfg = config or DoorAppConfig()
+        prof = robot.profile
+        self.arm_name = self.cfg.arm or next(iter(prof.arms))
+        self.hand_name = self.cfg.hand or next(iter(prof.grippers))
+        self.arm = robot.arms[self.arm_name]
+        self.hand = robot.grippers[self.hand_name]
+        self.head = next(iter(robot.heads.values()), None)
+        self.camera = next(iter(robot.cameras.values()))
+        self.clock = robot.clock
+        self.grip_spec = prof.grippers[self.hand_name]
+        self.on_phase = on_phase
+        self.before_phase = before_phase  # --step: wait for a key press
+        self.on_tick = on_tick  # called every control tick with the phase name (tests inject faults here)
+        self.localizer = make_localizer("ours")
+        self.loop: ArmLoop | None = None
+        self.door: DoorGeometry | None = None
+        self.phase = ""
+        self.T_grasp_closed: np.ndarray | None = None
+        self.door_angle: float | None = None
+        self.hinge_radius = self.cfg.hinge_radius_guess
+        self.grasp_attempts = 0
+        self.turn_attempts = 0
+        self.turned = 0.0
+        self.tilt, self.yaw = self.cfg.palm_tilt, self.cfg.palm_yaw
+        self.grip_fraction = self.cfg.grip_fraction
+        self.grip_center = np.asarray(self.grip_spec.grasp_region_center, float)
+        self.q_plan: list[dict[str, float]] = []
+        self.ik = KinematicIK(robot.model)
+
+    # ============================================================ running
+    def run(self, close: bool = False) -> EpisodeResult:
+        t_sim0, t_wall0 = self.clock.now(), time.perf_counter()
+        result = EpisodeResult(success=False, door_angle_rad=None)
+        order = list(OPEN_PHASES) + (list(CLOSE_PHASES) if close else [])
+        i = 0
+        try:
+            while i < len(order):
+                name = order[i]
+                nxt = self._run_phase(name, result)
+                i = order.index(nxt) if nxt is not None else i + 1
+                if name == "retract":
+                    result.success = True
+                    result.door_angle_rad = self.door_angle
+            if close:
+                result.close_success = True
+                result.close_angle_rad = self.door_angle
+        except PhaseError as e:
+            result.failure_reason, result.failed_phase = e.reason, self.phase
+            if self.phase in CLOSE_PHASES:
+                result.close_success = False
+                result.close_angle_rad = self.door_angle
+            self._abort(e.reason)
+        result.sim_time_s = self.clock.now() - t_sim0
+        result.wall_time_s = time.perf_counter() - t_wall0
+        return result
+
+    def _run_phase(self, name: str, result: EpisodeResult) -> str | None:
+        """Run one phase; a retryable failure returns the phase to go back to."""
+        if self.before_phase is not None:
+            self.before_phase(name)
+        self.phase = name
+        self._event(name, "start", "")
+        t0, w0 = self.clock.now(), time.perf_counter()
+        try:
+            detail = getattr(self, f"_phase_{name}")() or ""
+        except PhaseError as e:
+            back = self._recovery(name, e)
+            outcome = "retry" if back else "failed"
+            result.phases.append(PhaseRecord(name, outcome, self.clock.now() - t0, time.perf_counter() - w0,
+                                             e.reason))
+            self._event(name, outcome, e.reason)
+            if back is None:
+                raise
+            return back
+        except RomeoError as e:  # a library refused (bad command, lost connection): abort, never push on
+            result.phases.append(PhaseRecord(name, "failed", self.clock.now() - t0, time.perf_counter() - w0,
+                                             str(e)))
+            self._event(name, "failed", str(e))
+            raise PhaseError(f"{type(e).__name__}: {e}") from e
+        result.phases.append(PhaseRecord(name, "ok", self.clock.now() - t0, time.perf_counter() - w0, detail))
+        self._event(name, "ok", detail)
+        return None
+
+    def _recovery(self, name: str, e: PhaseError) -> str | None:
+        """Where a failed phase may go back to, within the retry budget; ``None`` aborts."""
+        if not e.retry:
+            return None
+        if name in ("grasp", "unlatch", "close_grasp") and self.grasp_attempts < self.cfg.grasp_retries:
+            self.grasp_attempts += 1
+            self._let_go()
+            return "close_approach" if name == "close_grasp" else "over"
+        if name == "pull" and self.turn_attempts < 1:
+            self.turn_attempts += 1
+            return "unlatch"
+        return None
+
+    def _event(self, phase: str, event: str, detail: str) -> None:
+        rec = getattr(self.robot.hardware, "recorder", None)
+        if rec is not None:
+            rec.log_event(f"phase {phase} {event}{': ' + detail if detail else ''}", self.clock.now(),
+                          level="WARNING" if event in ("failed", "retry") else "INFO", name="door_app")
+        if self.on_phase is not None:
+            self.on_phase(phase, event, detail)
+
+    def _tick(self) -> None:
+        if self.on_tick is not None:
+            self.on_tick(self.phase)
+
+    # ============================================================ helpers
+    def _loop(self) -> ArmLoop:
+        if self.loop is None:
+            self.loop = ArmLoop(self.robot, arm=self.arm_name)
+        return self.loop
+
+    def _frame(self, resolution: str | None = None):
+        self.camera.set_resolution(resolution or self.cfg.resolution)
+        return self.camera.read()
+
+    def _holding(self) -> bool:
+        return self.hand.aperture() > self.cfg.holding_min_aperture
+
+    def _check_grasp(self) -> None:
+        if not self._holding():
+            self.arm.stop()
+            raise PhaseError(f"grasp lost: the hand closed to {self.hand.aperture():.2f} "
+                              f"(holding needs > {self.cfg.holding_min_aperture})", retry=True)
+
+    def _move(self, T_goal: np.ndarray, what: str, timeout: float | None = None,
+              tol_pos: float = 0.003) -> None:
+        rep = self._loop().move_to(T_goal, timeout=timeout or self.cfg.move_timeout_s, tol_pos=tol_pos,
+                                   tol_rot=math.radians(2.0))
+        self._tick()
+        if not rep.ok:
+            raise PhaseError(f"{what}: {rep.outcome} ({rep.reason or f'{1000 * rep.position_error:.0f} mm off'})")
+
+    def _ik_move(self, T_goal: np.ndarray, what: str, timeout: float = 3.0, rot_weight: float = 1.0,
+                 tol: tuple[float, float] = (0.004, math.radians(3))) -> None:
+        """Hand to ``T_goal`` by a joint-space move to an IK solution from where the arm is now.
+
+        Used while nothing is held: a short joint-space move cannot stall on a
+        wrist limit the way a greedy Cartesian step can, and the IK says up
+        front whether the pose is reachable at all.
+        """
+        st = self.arm.state()
+        self.ik.set(dict(zip(st.names, st.position, strict=True)))
+        tip = self._loop().wbc.arm.tip_frame
+        self.ik.reach(tip, self.arm.joint_names, T_goal, rot_weight=rot_weight, iterations=300)
+        pe, oe = pose_error(self.ik.T_base(tip), T_goal)
+        if pe > tol[0] or oe > tol[1]:
+            raise PhaseError(f"{what}: out of reach ({1000 * pe:.0f} mm, {math.degrees(oe):.0f} deg short)")
+        q_goal = self.ik.positions(self.arm.joint_names)
+        if not drive_to(self.arm, self.clock, q_goal, timeout=timeout, tolerance=0.004):
+            st = self.arm.state()
+            err = {n: q_goal[n] - q for n, q in zip(st.names, st.position, strict=True)}
+            worst = max(err, key=lambda n: abs(err[n]))
+            raise PhaseError(f"{what}: the arm did not get there in {timeout:.0f} s "
+                             f"({worst} {math.degrees(err[worst]):+.1f} deg short)")
+        self._tick()
+
+    def _follow(self, goal: Callable[[float], np.ndarray], duration: float, check: Callable[[], None]
+                ) -> None:
+        """Track a moving hand goal (one tick ahead) for ``duration`` s, checking every tick."""
+        loop = self._loop()
+        t0 = self.clock.now()
+        while (t := self.clock.now() - t0) < duration:
+            loop.sync()
+            res = loop.wbc.step_pose(goal(min(duration, t + loop.dt)), limit_speed=False)
+            if not res.ok:
+                self.arm.stop()
+                raise PhaseError(f"the QP refused the move: {res.reason}")
+            loop.send(res)
+            self._tick()
+            check()
+        self.arm.stop()
+
+    def _grasp_pose(self, door: DoorGeometry, tilt: float | None = None, yaw: float | None = None) -> np.ndarray:
+        tilt = self.tilt if tilt is None else tilt
+        yaw = self.yaw if yaw is None else yaw
+        return door.grasp_pose(self.grip_fraction, tilt, self.grip_center, yaw)
+
+    def _clearance(self, T_tip: np.ndarray) -> float:
+        """Smallest distance of the pre-shaped hand in front of the (closed) door face at ``T_tip``."""
+        pts = np.asarray(self.grip_spec.preshape_points, float).reshape(-1, 3)
+        if len(pts) == 0:
+            return math.inf
+        P = pts @ T_tip[:3, :3].T + T_tip[:3, 3]
+        return float(np.min((P - self.door.axis_point) @ self.door.normal))
+
+    def _plan(self) -> str:
+        """Choose the hand's orientation on the grip so that grasp, turn and pull are all reachable.
+
+        For each candidate (tilt about the grip, yaw about the palm normal) the
+        IK walks the whole task in order: pre-grasp, over, grasp, the turned
+        lever, the door swung along the arc (the hinge distance guessed). The
+        candidate that gets furthest, then with the smallest error, wins; its
+        joint solutions seed the arm's approach and the QP's posture.
+        """
+        cfg, d = self.cfg, self.door
+        ik = self.ik
+        st = self.arm.state()
+        start = {**dict(zip(st.names, st.position, strict=True)), **self._posture("ready")}
+        tip = self._loop().wbc.arm.tip_frame
+        joints = self.arm.joint_names
+        best = None
+        n_poses = 4 + len(cfg.plan_arc)
+        c0 = np.asarray(self.grip_spec.grasp_region_center, float)
+        half = np.asarray(self.grip_spec.grasp_region_half_extents, float)
+        for frac, depth, tilt, yaw in itertools.product(cfg.plan_grip_fractions, cfg.plan_finger_depths,
+                                                        cfg.plan_tilts, cfg.plan_yaws):
+            # the grip may sit further out along the fingers, within the hand's grasp region
+            c = c0 + np.array([min(depth, half[0] * 0.8), 0.0, 0.0])
+            T_g = d.grasp_pose(frac, tilt, c, yaw)
+            T_over = DoorGeometry.offset_pose(T_g, palm_out=cfg.over_height)
+            if min(self._clearance(T_over), self._clearance(T_g)) < cfg.finger_clearance:
+                continue
+            T_pre = DoorGeometry.offset_pose(T_over, toward=d.normal, distance=cfg.pregrasp_back)
+            T_turn = d.turn(cfg.turn_angle) @ T_g
+            # the pull holds the lever back at rest once the latch is clear (see _phase_pull)
+            poses = [T_pre, T_over, T_g, T_turn] + [d.swing(a, self.hinge_radius) @ T_g for a in cfg.plan_arc]
+            ik.set(start)
+            sols, reached, worst = [], 0, 0.0
+            for T in poses:
+                ik.reach(tip, joints, T, rot_weight=1.0, iterations=150)
+                pe, oe = pose_error(ik.T_base(tip), T)
+                if pe > 0.004 or oe > math.radians(3):
+                    break
+                sols.append(ik.positions(joints))
+                reached += 1
+                worst = max(worst, pe + 0.01 * oe)
+            key = (reached, -worst)
+            if best is None or key > best[0]:
+                best = (key, frac, c, tilt, yaw, sols)
+            if reached == n_poses:
+                break
+        if best is None:
+            raise PhaseError(f"the open hand cannot fit between the grip and the door "
+                             f"(stand-off {100 * d.standoff:.1f} cm) in any planned orientation")
+        (reached, _), self.grip_fraction, self.grip_center, self.tilt, self.yaw, sols = best
+        if reached < 3:
+            raise PhaseError(f"no hand orientation reaches the grip (best: {reached} of the first poses)")
+        self.q_plan = sols
+        return (f"grip at {self.grip_fraction:.2f} of the lever, {100 * self.grip_center[0]:.1f} cm along the "
+                f"fingers, hand tilt {math.degrees(self.tilt):.0f} deg, "
+                f"yaw {math.degrees(self.yaw):.0f} deg: {reached} of {n_poses} task poses reachable")
+
+    def _over_pose(self, door: DoorGeometry) -> np.ndarray:
+        return DoorGeometry.offset_pose(self._grasp_pose(door), palm_out=self.cfg.over_height)
+
+    def _pregrasp_pose(self, door: DoorGeometry) -> np.ndarray:
+        return DoorGeometry.offset_pose(self._over_pose(door), toward=door.normal, distance=self.cfg.pregrasp_back)
+
+    def _posture(self, name: str) -> dict[str, float]:
+        post = self.robot.profile.postures.get(name, {})
+        return {j: post.get(j, 0.0) for j in self.arm.joint_names}
+
+    # ============================================================ phases
+    def _phase_look(self) -> str:
+        return self._look(0.0)
+
+    def _look(self, pan: float) -> str:
+        """Head to the profile's look posture, panned by ``pan`` rad on its first joint."""
+        if self.head is None:
+            return "no head: the camera looks where it is mounted"
+        look = self.robot.profile.postures.get("look_door", {})
+        targets = {j: v for j, v in look.items() if j in self.head.joint_names}
+        first = self.head.joint_names[0]
+        targets[first] = targets.get(first, 0.0) + pan
+        q_set = self.head.set_targets(targets, speed=0.3)
+        names = list(self.head.joint_names)
+        goal = np.asarray(q_set, float)  # as the safety layer clamped it
+        t0 = self.clock.now()
+        while True:
+            q = self.head.state().position
+            err = float(np.max(np.abs(q - goal)))
+            if err < self.cfg.head_tolerance:
+                return f"head within {math.degrees(err):.1f} deg of {names[0]} {goal[0]:+.2f} rad"
+            if self.clock.now() - t0 > self.cfg.head_settle_s:
+                raise PhaseError(f"the head did not reach the look posture ({math.degrees(err):.1f} deg off)")
+            self.clock.sleep(0.05)
+            self._tick()
+
+    def _phase_localize(self) -> str:
+        """Localize; with no handle in view, pan the head (bounded) and look again."""
+        reasons: list[str] = []
+        for k, pan in enumerate(self.cfg.look_pans):
+            if k > 0:
+                self._event("localize", "note", f"nothing usable in view; panning the head by {pan:+.2f} rad")
+                self._look(pan)
+            done = self._localize_here(reasons)
+            if done is not None:
+                return done
+        why = max(set(reasons), key=reasons.count) if reasons else "estimates did not agree"
+        raise PhaseError(f"no handle found in {len(self.cfg.look_pans)} head poses: {why}")
+
+    def _localize_here(self, reasons: list[str]) -> str | None:
+        self.localizer.reset()
+        last, agree = None, 0
+        for _ in range(self.cfg.localize_max_frames):
+            frame = self._frame()
+            est = self.localizer.localize(frame)
+            self.clock.sleep(0.05)
+            self._tick()
+            if not est.ok or est.confidence < self.cfg.min_confidence:
+                reasons.append(_reason_kind(est.reason or est.status.value))
+                agree, last = 0, None
+                continue
+            T = frame.T_base_camera @ est.T_camera_handle
+            near = last is not None and np.linalg.norm(T[:3, 3] - last[:3, 3]) < self.cfg.localize_agree_m
+            agree = agree + 1 if near else 1
+            last = T
+            if agree >= self.cfg.localize_frames:
+                up = np.array([0.0, 0.0, 1.0])
+                self.door = DoorGeometry(T, float(est.length), float(est.standoff), up)
+                self._log_tf("handle_estimate", T)
+                return est.summary()
+        return None
+
+    def _phase_approach(self) -> str:
+        plan = self._plan()
+        self.hand.set_aperture(self.grip_spec.preshape_aperture)
+        # joint space to the planned pre-grasp configuration (the hand stays 10 cm off the door),
+        # then the QP, attracted to the planned grasp configuration, for the last few cm
+        if not drive_to(self.arm, self.clock, self.q_plan[0], timeout=5.0, tolerance=0.02):
+            raise PhaseError("the arm did not reach the planned pre-grasp configuration")
+        self._tick()
+        loop = self._loop()
+        loop.sync()
+        loop.wbc.reset_posture(self.q_plan[min(2, len(self.q_plan) - 1)])
+        self._move(self._pregrasp_pose(self.door), "pre-grasp pose", tol_pos=0.01)
+        return plan
+
+    def _phase_pbvs(self) -> str:
+        """Servo to ``handle ∘ pre-grasp`` with the handle re-perceived a few times a second."""
+        period, state = 0.2, {"t": -1.0}
+
+        def goal() -> np.ndarray:
+            now = self.clock.now()
+            if now - state["t"] >= period:
+                state["t"] = now
+                frame = self._frame()
+                est = self.localizer.localize(frame)
+                if est.ok:
+                    T = frame.T_base_camera @ est.T_camera_handle
+                    self.door = DoorGeometry(T, self.door.length, self.door.standoff, self.door.up)
+            self._tick()
+            return self._pregrasp_pose(self.door)
+
+        cfg = PBVSConfig(tol_position=self.cfg.pbvs_tolerance_m, tol_rotation=self.cfg.pbvs_tolerance_rad,
+                         timeout=self.cfg.pbvs_timeout_s)
+        rep = servo(self._loop(), goal, cfg)
+        if not rep.ok and rep.position_error > 0.01:
+            raise PhaseError(f"PBVS did not converge: {rep.outcome}, {1000 * rep.position_error:.0f} mm off "
+                              f"{rep.reason}")
+        self._log_tf("handle_estimate", self.door.T_base_handle)
+        return f"{rep.outcome} at {1000 * rep.position_error:.1f} mm, {math.degrees(rep.orientation_error):.1f} deg"
+
+    def _phase_over(self) -> str:
+        self.hand.set_aperture(self.grip_spec.preshape_aperture)
+        self._ik_move(self._over_pose(self.door), "over the handle")
+        return "palm over the grip"
+
+    def _phase_grasp(self) -> str:
+        T_g = self._grasp_pose(self.door)
+        self._ik_move(T_g, "onto the grip")
+        self.hand.set_aperture(0.0, speed=1.0)
+        press = DoorGeometry.offset_pose(T_g, palm_out=-self.cfg.grasp_press)
+        self._follow(lambda t: press, 1.2, lambda: None)
+        self.clock.sleep(0.2)
+        if not self._holding():
+            raise PhaseError(f"the hand closed on nothing (aperture {self.hand.aperture():.2f})", retry=True)
+        self.T_grasp = self._loop().sync()
+        if self.T_grasp_closed is None:
+            self.T_grasp_closed = self.T_grasp.copy()
+        return f"holding at aperture {self.hand.aperture():.2f}"
+
+    def _phase_unlatch(self) -> str:
+        angle = self.cfg.turn_angle * (1.15 if self.turn_attempts else 1.0)
+        T0 = self._loop().sync()
+        d, T = self.door, self.cfg.turn_time_s
+        self._posture_toward(d.turn(angle) @ T0)
+        self._follow(lambda t: d.turn(angle * min(1.0, t / T)) @ T0, T + 0.3, self._check_grasp)
+        self._loop().wbc.set_posture_weight(self._loop().wbc.config.posture_weight)
+        # the lever angle, as perceived; the held hand's turn when the hand hides the lever
+        frame = self._frame()
+        est = self.localizer.localize(frame)
+        T_now = self._loop().sync()
+        fk_turn = abs(angle_between(T0[:3, 0], T_now[:3, 0], d.normal))
+        source, turned = "hand", fk_turn
+        if est.ok and est.track.value == "tracking" and "occlu" not in est.reason:
+            x = (frame.T_base_camera @ est.T_camera_handle)[:3, 0]
+            seen = abs(angle_between(d.lever_dir, x, d.normal))
+            # a lever half hidden by the hand can fit short; trust it only where it agrees with the hand
+            if abs(seen - fk_turn) < self.cfg.turn_agree:
+                turned, source = seen, "perceived lever"
+            else:
+                source = f"hand; the half-hidden lever looked {math.degrees(seen):.0f} deg"
+        self._check_grasp()
+        self.turned = fk_turn
+        if turned < self.cfg.turn_check_share * angle:
+            raise PhaseError(f"the lever turned only {math.degrees(turned):.0f} of {math.degrees(angle):.0f} deg "
+                              f"({source})", retry=True)
+        return f"lever turned {math.degrees(turned):.0f} deg ({source})"
+
+    def _phase_pull(self) -> str:
+        return self._swing(self.cfg.open_angle, opening=True)
+
+    def _swing(self, target: float, opening: bool) -> str:
+        """Swing the held door to ``target`` rad along its arc, the hinge re-estimated from the panel.
+
+        Each tick the goal is the *measured* hand turned a little further about
+        the current hinge estimate: a wrong hinge distance costs a tick's worth
+        of error, never an accumulated one, and the door's own arc corrects it.
+        """
+        cfg, d, loop = self.cfg, self.door, self._loop()
+        meter = DoorAngleMeter(d)
+        sign = 1.0 if opening else -1.0
+        # what the held hand's turn is measured from: where this swing starts when opening,
+        # the hand's pose on the closed door when closing
+        T_ref = loop.sync() if opening else self.T_grasp_closed
+        t0 = self.clock.now()
+        last_read, best, best_t = -1.0, None, t0
+        angle = self._read_door(meter)
+        tugged = not opening
+        reach = self._posture_for_arc(target - angle)
+        fling_from: float | None = None
+        speed0 = loop.wbc.config.max_linear_speed
+        loop.wbc.config.max_linear_speed = max(speed0, cfg.pull_speed * self.hinge_radius)
+        while True:
+            now = self.clock.now()
+            if now - last_read >= cfg.meter_period_s:
+                last_read = now
+                r = meter.read(self._frame(cfg.meter_resolution))
+                if r.ok:
+                    angle = r.angle
+                    if r.hinge_radius is not None and 0.4 < r.hinge_radius < 1.4:
+                        self.hinge_radius = r.hinge_radius
+                    self.door_angle = angle
+            T_now = loop.sync()
+            held = d.opening_angle(T_ref[:3, :3], T_now[:3, :3])  # what the held hand says
+            progress = sign * held
+            if best is None or progress > best + 0.005:
+                best, best_t = progress, now
+            if not tugged and held * self.hinge_radius > cfg.tug_distance:
+                tugged = True
+                self.arm.stop()
+                angle = self._read_door(meter)
+                if angle < cfg.tug_min_angle:
+                    raise PhaseError(f"the door did not move after a {100 * cfg.tug_distance:.0f} cm tug "
+                                      f"(panel at {math.degrees(angle):.1f} deg): still latched or locked",
+                                      retry=True)
+                self._unturn(angle)
+                reach = self._posture_for_arc(target - angle)
+                T_ref = d.swing(-angle, self.hinge_radius) @ loop.sync()  # the unturned hand, door closed
+                best, best_t = None, self.clock.now()
+                if reach < target - angle - 1e-3:
+                    # the arm runs out before the door gets there: let go while it swings, short of the end
+                    fling_from = angle + max(0.0, reach - cfg.release_lead)
+            if opening and fling_from is not None and held >= fling_from:
+                self.hand.set_aperture(self.cfg.release_aperture)  # the grasp lets go at once
+                self.arm.stop()
+                self._drop_clear()  # out of the swinging panel's way
+                self.clock.sleep(cfg.coast_wait_s)
+                coasted = self._read_door(meter)
+                self.door_angle = coasted
+                loop.wbc.config.max_linear_speed = speed0
+                loop.wbc.set_posture_weight(loop.wbc.config.posture_weight)
+                if coasted < cfg.open_enough - 0.02:
+                    raise PhaseError(f"the arm's reach ends at {math.degrees(held):.1f} deg; released swinging, "
+                                     f"the door coasted to {math.degrees(coasted):.1f} deg only")
+                return (f"the arm's reach ends at {math.degrees(held):.1f} deg: released swinging, "
+                        f"the door coasted to {math.degrees(coasted):.1f} deg (panel)")
+            done = angle >= target if opening else (angle <= target + 0.01 and held <= 0.01)
+            if done:
+                self.arm.stop()
+                break
+            if now - best_t > cfg.pull_stall_s or now - t0 > cfg.pull_timeout_s:
+                self.arm.stop()
+                angle = self._read_door(meter)
+                if opening and angle >= cfg.open_enough:
+                    break
+                if not opening and angle <= 0.03:
+                    break
+                loop.wbc.config.max_linear_speed = speed0
+                raise PhaseError(f"the door stopped at {math.degrees(angle):.1f} deg "
+                                  f"({'stalled' if now - best_t > cfg.pull_stall_s else 'timed out'}), "
+                                  f"target {math.degrees(target):.0f} deg")
+            lead = sign * min(cfg.pull_lead, cfg.pull_speed * 0.25)
+            if not opening:
+                lead = -min(cfg.pull_lead, max(held, 0.004))
+            T_goal = d.swing(lead, self.hinge_radius) @ T_now
+            res = loop.wbc.step_pose(T_goal, limit_speed=True)
+            if not res.ok:
+                self.arm.stop()
+                raise PhaseError(f"the QP refused the swing: {res.reason}")
+            if _DEBUG and int(now * 100) % 25 == 0:
+                print(f"    t {now - t0:5.2f} panel {math.degrees(angle):5.1f} held {math.degrees(held):5.1f} "
+                      f"R {self.hinge_radius:.2f} pe {1000 * res.position_error:4.1f} lim {res.limiting}")
+            loop.send(res)
+            self._tick()
+            self._check_grasp()
+        self.door_angle = angle
+        loop.wbc.config.max_linear_speed = speed0
+        loop.wbc.set_posture_weight(loop.wbc.config.posture_weight)
+        return (f"door at {math.degrees(angle):.1f} deg (panel), hand says {math.degrees(held):.1f}, "
+                f"hinge {self.hinge_radius:.2f} m from the handle")
+
+    def _posture_toward(self, T_goal: np.ndarray) -> None:
+        """Let the IK's configuration for ``T_goal`` draw the QP (see ``set_posture_weight``)."""
+        loop = self._loop()
+        st = self.arm.state()
+        self.ik.set(dict(zip(st.names, st.position, strict=True)))
+        self.ik.reach(loop.wbc.arm.tip_frame, self.arm.joint_names, T_goal, rot_weight=1.0, iterations=200)
+        loop.wbc.reset_posture(self.ik.positions(self.arm.joint_names))
+        loop.wbc.set_posture_weight(self.cfg.arc_posture_weight)
+
+    def _posture_for_arc(self, delta: float) -> float:
+        """Plan (IK) the held hand swung by up to ``delta`` more; that configuration draws the QP.
+
+        Returns how much of ``delta`` the IK reaches (steps of 0.05 rad until one
+        misses by more than 4 mm or 3 deg): what the arm can follow of the arc.
+        """
+        loop = self._loop()
+        T_now = loop.sync()
+        st = self.arm.state()
+        self.ik.set(dict(zip(st.names, st.position, strict=True)))
+        tip = loop.wbc.arm.tip_frame
+        steps = max(1, math.ceil(abs(delta) / 0.05))
+        reached, q_ref = 0.0, self.ik.positions(self.arm.joint_names)
+        for k in range(1, steps + 1):
+            T = self.door.swing(delta * k / steps, self.hinge_radius) @ T_now
+            self.ik.reach(tip, self.arm.joint_names, T, rot_weight=1.0, iterations=100)
+            pe, oe = pose_error(self.ik.T_base(tip), T)
+            if pe > 0.004 or oe > math.radians(3):
+                break
+            reached, q_ref = delta * k / steps, self.ik.positions(self.arm.joint_names)
+        loop.wbc.reset_posture(q_ref)
+        loop.wbc.set_posture_weight(self.cfg.arc_posture_weight)
+        return abs(reached)
+
+    def _drop_clear(self) -> None:
+        """Open hand straight down and off the panel: clear of a door that is still swinging."""
+        T = self._loop().sync()
+        n = self.door.swing(self.door_angle or 0.0, self.hinge_radius)[:3, :3] @ self.door.normal
+        for back, drop in ((0.04, 0.14), (0.02, 0.10), (0.0, 0.08)):
+            away = T.copy()
+            away[:3, 3] += n * back - self.door.up * drop
+            try:
+                self._ik_move(away, "dropping the hand clear", timeout=1.5, rot_weight=0.1, tol=(0.03, math.pi))
+                return
+            except PhaseError:
+                continue
+
+    def _unturn(self, door_angle: float) -> None:
+        """The latch is clear: let the lever back to rest, so the wrist has its range for the pull."""
+        d = self.door
+        S = d.swing(door_angle, self.hinge_radius)
+        axis_n, axis_p = S[:3, :3] @ d.normal, S[:3, :3] @ d.axis_point + S[:3, 3]
+        T0 = self._loop().sync()
+        back = -d.turn_sign() * self.turned
+        T = self.cfg.turn_time_s * 0.6
+        self._follow(lambda t: rotation_about_line(axis_n, axis_p, back * min(1.0, t / T)) @ T0, T + 0.2,
+                     self._check_grasp)
+
+    def _read_door(self, meter: DoorAngleMeter) -> float:
+        for _ in range(3):
+            r = meter.read(self._frame(self.cfg.meter_resolution))
+            if r.ok:
+                self.door_angle = r.angle
+                return r.angle
+            self.clock.sleep(0.05)
+        raise PhaseError(f"the door panel is out of sight: {r.reason}")
+
+    def _phase_release(self) -> str:
+        self.hand.set_aperture(self.cfg.release_aperture)
+        self.clock.sleep(self.cfg.release_wait_s)
+        self._tick()
+        if self.hand.aperture() < 0.6 * self.cfg.release_aperture:
+            raise PhaseError(f"the hand did not open (aperture {self.hand.aperture():.2f})")
+        return f"hand open at {self.hand.aperture():.2f}"
+
+    def _phase_retract(self) -> str:
+        self._back_off()
+        self._drop_clear()
+        if not drive_to(self.arm, self.clock, self._posture("rest"), timeout=self.cfg.rest_timeout_s,
+                        tolerance=self.cfg.rest_tolerance):
+            raise PhaseError("the arm did not get back to rest")
+        self._tick()
+        if self.phase == "retract":
+            # the hand is clear: the door must still be where the pull left it
+            angle = self._read_door(DoorAngleMeter(self.door))
+            if angle < self.cfg.open_enough - 0.02:
+                raise PhaseError(f"after the retract the door is at {math.degrees(angle):.1f} deg: "
+                                 f"the arm pushed it back")
+            self.door_angle = angle
+            return f"arm at rest; door still at {math.degrees(angle):.1f} deg"
+        return "arm at rest"
+
+    def _back_off(self) -> None:
+        """Hand off the door with kinematics only: away from the panel, or down and away.
+
+        After a pull the hand is close to the body, where "straight back" may be
+        out of reach; dropping below the handle is then the way out (and the way
+        to rest). The first of the candidates the IK reaches is taken.
+        """
+        T = self._loop().sync()
+        n = self.door.normal
+        if self.door_angle:
+            n = self.door.swing(self.door_angle, self.hinge_radius)[:3, :3] @ n
+        up, c = self.door.up, self.cfg
+        moves = [(c.retract_back, c.retract_up), (0.05, -0.10), (0.03, -0.16), (0.0, -0.12)]
+        last = None
+        for back, rise in moves:
+            away = DoorGeometry.offset_pose(T, palm_out=0.03, toward=n, distance=back)
+            away[:3, 3] += up * rise
+            try:
+                self._ik_move(away, "backing the hand off the door", rot_weight=0.1, tol=(0.03, math.pi))
+                return
+            except PhaseError as e:
+                last = e
+        raise last
+
+    # ------------------------------------------------------------ close
+    def _open_door(self) -> DoorGeometry:
+        """The handle where the swing left it (the door does not move once released)."""
+        d = self.door
+        T = d.swing(self.door_angle or 0.0, self.hinge_radius) @ d.T_base_handle
+        return DoorGeometry(T, d.length, d.standoff, d.up)
+
+    def _phase_close_approach(self) -> str:
+        self.closed_door = self.door
+        self.door = self._open_door()
+        if not drive_to(self.arm, self.clock, self._posture("ready"), timeout=4.0, tolerance=0.03):
+            raise PhaseError("the arm did not reach the ready posture")
+        self.hand.set_aperture(self.grip_spec.preshape_aperture)
+        self._ik_move(self._pregrasp_pose(self.door), "pre-grasp pose on the open door")
+        self._ik_move(self._over_pose(self.door), "over the handle of the open door")
+        return "palm over the grip of the open door"
+
+    def _phase_close_grasp(self) -> str:
+        return self._phase_grasp()
+
+    def _phase_push(self) -> str:
+        self.door = self.closed_door
+        self.T_ref_close = self.T_grasp_closed
+        return self._swing(0.0, opening=False)
+
+    def _phase_close_release(self) -> str:
+        return self._phase_release()
+
+    def _phase_close_retract(self) -> str:
+        return self._phase_retract()
+
+    # ------------------------------------------------------------ abort
+    def _let_go(self) -> None:
+        """Open the hand and lift it off the grip before a retry."""
+        self.arm.stop()
+        self.hand.set_aperture(1.0)
+        self.clock.sleep(0.6)
+        try:
+            self._back_off()
+        except PhaseError:
+            pass
+
+    def _abort(self, reason: str) -> None:
+        """Stop, let go, back away and rest: kinematics only, nothing aimed at a perceived target."""
+        self._event("abort", "start", reason)
+        self.arm.stop()
+        try:
+            self.hand.set_aperture(1.0)
+            self.clock.sleep(0.6)
+            if self.door is not None and self.loop is not None:
+                try:
+                    self._back_off()
+                except PhaseError as e:
+                    # no clear way off the door: hold still rather than sweep the arm through it
+                    self._event("abort", "note", f"{e}; the arm holds where it is")
+                    return
+            drive_to(self.arm, self.clock, self._posture("rest"), timeout=self.cfg.rest_timeout_s,
+                     tolerance=self.cfg.rest_tolerance)
+        except (PhaseError, RomeoError) as e:
+            self._event("abort", "failed", str(e))
+        finally:
+            self.arm.stop()
+
+    def _log_tf(self, child: str, T: np.ndarray) -> None:
+        rec = getattr(self.robot.hardware, "recorder", None)
+        if rec is not None:
+            rec.log_transform("base_link", child, T, self.clock.now())
+
+
+__all__ = ["CLOSE_PHASES", "OPEN_PHASES", "DoorOpeningApp"]

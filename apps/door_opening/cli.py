@@ -1,0 +1,80 @@
+"""``romeo door``: one door-opening episode from the command line."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from romeo_sdk.errors import RomeoError
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--backend", default="pybullet", help="backend URI: pybullet, replay:FILE.mcap, naoqi://HOST:PORT")
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--door-seed", type=int, default=0, help="random door from this seed (simulation)")
+    g.add_argument("--door", help="a DoorSpec JSON file (e.g. a failing door from romeo eval door)")
+    p.add_argument("--handles", help="folder of mesh-handle folders to mix into random doors")
+    p.add_argument("--seed", type=int, default=None, help="backend seed (default: the door seed)")
+    p.add_argument("--close", action="store_true", help="close the door again after opening it")
+    p.add_argument("--record", help="record the run to this MCAP file (opens in Foxglove)")
+    p.add_argument("--gui", action="store_true", help="show the PyBullet window")
+    p.add_argument("--step", action="store_true", help="wait for Enter before each phase (as the 2017 demo's clicks)")
+    p.add_argument("--json", help="write the episode report here")
+    p.add_argument("--overview", help="write a third-person PNG of the end state here (simulation)")
+
+
+def run(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from apps.door_opening import CLOSE_PHASES, OPEN_PHASES, DoorOpeningApp
+    from romeo_sdk.cli.main import door_from_args
+    from romeo_sdk.figures import write_figures
+    from romeo_sdk.registry import open_robot
+
+    sim = args.backend.split("?")[0].split(":")[0] == "pybullet"
+    uri = args.backend
+    if args.gui:
+        if not sim:
+            raise RomeoError("--gui needs the pybullet backend")
+        uri += ("&" if "?" in uri else "?") + "gui=1"
+    spec = door_from_args(args) if sim else None
+    seed = args.seed if args.seed is not None else (spec.seed or 0 if spec is not None else 0)
+    if spec is not None:
+        print(f"door: {spec.to_json(indent=None)}", file=sys.stderr)
+    phases = list(OPEN_PHASES) + (list(CLOSE_PHASES) if args.close else [])
+    with open_robot(uri, world=spec, seed=seed, record=args.record) as robot:
+        bar = tqdm(total=len(phases), desc="door", unit="phase", file=sys.stderr,
+                   bar_format="{desc} |{bar}| {n}/{total} phases [{elapsed}]")
+
+        def on_phase(name: str, event: str, detail: str) -> None:
+            t = robot.clock.now()
+            if event == "start":
+                bar.set_description_str(f"{name:>14s}")
+            elif event in ("ok", "failed", "retry"):
+                tqdm.write(f"[{t:6.2f} s] {name:14s} {event:6s} {detail}", file=sys.stderr)
+                if event == "ok" and name in phases:
+                    bar.update(1)
+            elif name == "abort" or event == "note":
+                tqdm.write(f"[{t:6.2f} s] {name:14s} {event:6s} {detail}", file=sys.stderr)
+
+        def before(name: str) -> None:
+            bar.clear()
+            input(f"next phase: {name} - press Enter ")
+
+        app = DoorOpeningApp(robot, on_phase=on_phase, before_phase=before if args.step else None)
+        result = app.run(close=args.close)
+        bar.close()
+        if args.overview and robot.ground_truth is not None:
+            from romeo_sdk.imaging import write_png
+
+            print(f"wrote {write_png(args.overview, robot.ground_truth.overview_image(960, 720))}")
+    print(result.one_line())
+    if args.json:
+        data = result.to_dict()
+        if spec is not None:
+            data["door"] = spec.to_dict()
+        write_figures(args.json, data)
+    if args.record:
+        print(f"wrote {args.record} (romeo inspect {args.record})")
+    ok = result.success and (result.close_success is not False)
+    return 0 if ok else 1

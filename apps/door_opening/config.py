@@ -1,0 +1,81 @@
+"""Every number the door app uses, with where it comes from.
+
+The 2017 demo's values are the defaults where geometry says nothing (NOTES 2);
+everything else is derived at run time from the perceived handle and door.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+DEG = math.pi / 180
+
+
+@dataclass
+class DoorAppConfig:
+    arm: str | None = None  # the profile's arm and hand to use (default: the first of each)
+    hand: str | None = None
+    resolution: str = "vga"  # camera resolution for localization
+    meter_resolution: str = "qvga"  # for the door-angle meter while pulling (cheaper renders)
+    # 1. look
+    head_settle_s: float = 1.5  # bound on waiting for the head to reach the look posture
+    head_tolerance: float = 4 * DEG  # 2017: done when the head error is below 4 deg
+    # 2. localize
+    look_pans: tuple[float, ...] = (0.0, 0.3, -0.3)  # head pans (rad) tried in turn when nothing is found
+    localize_frames: int = 4  # consecutive agreeing frames before the handle counts as found
+    localize_max_frames: int = 12
+    localize_agree_m: float = 0.005  # axis points of consecutive frames within this
+    min_confidence: float = 0.5
+    # 3-6. approach and grasp (poses in the handle frame, from the perceived geometry)
+    grip_fraction: float = 0.72  # where along the lever (axis -> free end) the palm closes
+    palm_tilt: float = 45 * DEG  # fingers tilted down from "into the door", about the grip axis (the plan picks)
+    palm_yaw: float = 0.0  # about the palm normal (the grip tolerates the gripper's grasp angle)
+    # the plan: hand orientations tried by IK over grasp, turn and arc; the one that reaches most wins
+    plan_tilts: tuple[float, ...] = (-15 * DEG, 0.0, -30 * DEG, -45 * DEG, 15 * DEG, -60 * DEG, 30 * DEG)
+    finger_clearance: float = 0.006  # m the open hand keeps off the door face
+    plan_yaws: tuple[float, ...] = (5 * DEG, -10 * DEG, 20 * DEG, -25 * DEG, 35 * DEG, -40 * DEG)
+    plan_grip_fractions: tuple[float, ...] = (0.72, 0.88, 0.55)  # tried in order, the next only if needed
+    plan_finger_depths: tuple[float, ...] = (0.0, 0.024)  # m the grip sits further out along the fingers
+    plan_arc: tuple[float, ...] = (0.15, 0.3, 0.39)  # door angles checked along the pull
+    over_height: float = 0.05  # m, the palm above the grip before it closes (2017: ~2.5 cm + margin)
+    pregrasp_back: float = 0.10  # m toward the robot from "over the handle"
+    pbvs_tolerance_m: float = 0.003
+    pbvs_tolerance_rad: float = 2 * DEG
+    pbvs_timeout_s: float = 4.0
+    grasp_press: float = 0.006  # m past the grasp pose while closing (2017 moved 2 cm toward the door)
+    holding_min_aperture: float = 0.08  # a hand that closes below this holds nothing
+    grasp_retries: int = 2
+    # 7. unlatch
+    turn_angle: float = 50 * DEG  # handles unlatch at 25-45 deg; most stop at ~60 deg
+    turn_time_s: float = 1.5
+    turn_check_share: float = 0.8  # measured lever turn / commanded turn that counts as turned
+    turn_agree: float = 12 * DEG  # perceived and held-hand turn must agree this well to use perception
+    # 8. pull
+    hinge_radius_guess: float = 0.75  # m, axis to hinge before the door's motion tells (2017: ~0.74)
+    tug_distance: float = 0.03  # m along the arc before checking that the door moves
+    # the door plane must have turned this much after the tug (and be past the latch's re-engage
+    # zone, so the lever may go back to rest)
+    tug_min_angle: float = 1.2 * DEG
+    open_angle: float = 0.41  # rad to pull to (success needs 0.35)
+    open_enough: float = 0.37  # rad; a pull that stalls beyond this is taken as done
+    pull_speed: float = 0.22  # rad/s of door rotation asked for
+    pull_lead: float = 0.03  # rad the goal leads the measured hand along the arc
+    pull_timeout_s: float = 8.0
+    arc_posture_weight: float = 1e-2  # how hard the planned end-of-arc configuration draws the QP
+    pull_stall_s: float = 1.0  # no door progress for this long ends the pull
+    release_lead: float = 0.03  # rad before the arm's planned reach ends that a swinging door is let go
+    coast_wait_s: float = 1.5  # s for a released door to come to rest
+    meter_period_s: float = 0.25  # door plane measured this often while pulling
+    # 9-10. release and retract
+    release_aperture: float = 1.0
+    release_wait_s: float = 0.8
+    retract_back: float = 0.10  # m away from the door before going to rest
+    retract_up: float = 0.03
+    rest_tolerance: float = 0.03  # rad per joint
+    rest_timeout_s: float = 5.0
+    # 11. close
+    close_angle: float = 0.0  # rad, push back to the closed pose
+    close_timeout_s: float = 10.0
+    # safety of the whole episode
+    move_timeout_s: float = 5.0

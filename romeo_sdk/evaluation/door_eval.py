@@ -1,0 +1,253 @@
+"""``romeo eval door``: the door app on N seeded random doors, judged from simulator ground truth.
+
+The app never sees ground truth; this evaluator does, and only to judge. An
+opening succeeds when, after the app's retract (or wherever it stopped):
+the hinge is at >= 0.35 rad, the handle is not held, the arm is back at rest
+(every joint within 0.05 rad), no joint went past its URDF limit and no
+self-collision pair of the profile touched at any tick. A close succeeds when
+the hinge ends below 0.05 rad with the latch engaged. Each failing door's
+spec is written out, so ``romeo door --door FILE`` replays it.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from romeo_sdk.errors import RomeoError
+from romeo_sdk.figures import write_figures
+
+OPEN_HINGE = 0.35
+CLOSED_HINGE = 0.05
+REST_TOLERANCE = 0.05
+LIMIT_TOLERANCE = 1e-3  # rad past the URDF limit that counts as a violation
+
+
+def door_for(seed: int, index: int, mesh_dirs: list[str]):
+    from romeo_sdk.world.door_spec import DoorSpec
+
+    rng = np.random.default_rng([seed, index, 5])
+    return DoorSpec.random(int(rng.integers(0, 2**31 - 1)), mesh_handle_dirs=mesh_dirs or None)
+
+
+class _Monitor:
+    """Every control tick: joint limits; every 10th: self-collision pairs (ground truth, evaluator only)."""
+
+    def __init__(self, robot) -> None:
+        self.robot, self.gt = robot, robot.ground_truth
+        arm = next(iter(robot.arms.values()))
+        self.names = arm.joint_names
+        j = robot.model.joints
+        self.lower = np.array([j[n].lower for n in self.names])
+        self.upper = np.array([j[n].upper for n in self.names])
+        self.violations: list[str] = []
+        self.collisions: list[str] = []
+        self.ticks = 0
+
+    def __call__(self, now: float) -> None:
+        self.ticks += 1
+        q = self.robot.hardware.read_joints(self.names).position
+        bad = (q < self.lower - LIMIT_TOLERANCE) | (q > self.upper + LIMIT_TOLERANCE)
+        if bad.any() and len(self.violations) < 20:
+            self.violations += [f"{n} {q[i]:+.3f} at t={now:.2f}" for i, n in enumerate(self.names) if bad[i]]
+        if self.ticks % 10 == 0 and len(self.collisions) < 20:
+            self.collisions += [f"{a}-{b} at t={now:.2f}" for a, b in self.gt.self_collisions()]
+
+
+def _judge_open(robot, monitor: _Monitor) -> dict:
+    gt = robot.ground_truth
+    arm = next(iter(robot.arms.values()))
+    rest = robot.profile.postures.get("rest", {})
+    q = arm.state().position
+    rest_err = max(abs(q[i] - rest.get(n, 0.0)) for i, n in enumerate(arm.joint_names))
+    checks = {"hinge_rad": gt.hinge_angle(), "released": not gt.grasped(), "rest_error_rad": float(rest_err),
+              "limit_violations": list(monitor.violations), "self_collisions": list(monitor.collisions)}
+    checks["success"] = bool(checks["hinge_rad"] >= OPEN_HINGE and checks["released"]
+                             and rest_err <= REST_TOLERANCE and not monitor.violations
+                             and not monitor.collisions)
+    return checks
+
+
+def _click(robot) -> tuple[float, float]:
+    """The 2017 operator's click on the grip (the evaluator plays the user of the seed recipe)."""
+    from romeo_sdk.geometry import inv_T
+
+    cam = next(iter(robot.cameras.values()))
+    gt = robot.ground_truth
+    T = inv_T(cam.T_base_camera()) @ gt.T_base_handle()
+    p = T[:3, 3] + T[:3, 0] * 0.06 + T[:3, 2] * 0.05
+    k = cam.intrinsics
+    return (float(k.fx * p[0] / p[2] + k.cx), float(k.fy * p[1] / p[2] + k.cy))
+
+
+def run_episode(seed: int, index: int, mode: str = "ours", close: bool = False,
+                mesh_dirs: tuple[str, ...] = ()) -> dict:
+    from apps.door_opening import DoorOpeningApp
+    from apps.door_opening.seed_recipe import SeedRecipe
+    from romeo_sdk.registry import open_robot
+
+    spec = door_for(seed, index, list(mesh_dirs))
+    row: dict = {"index": index, "door_seed": spec.seed, "mode": mode, "door": spec.to_dict()}
+    with open_robot("pybullet", world=spec, seed=int(spec.seed or 0)) as robot:
+        monitor = _Monitor(robot)
+        robot.clock.on_tick.append(monitor)
+        judged: dict = {}
+
+        def on_phase(name: str, event: str, detail: str) -> None:
+            if name == "retract" and event in ("ok", "failed"):
+                judged.update(_judge_open(robot, monitor))
+
+        if mode == "seed":
+            # the 2017 demo looked with its own head pose before the click
+            app = SeedRecipe(robot, on_phase=on_phase)
+            head = next(iter(robot.heads.values()))
+            from apps.door_opening.seed_recipe import LOOK_2017
+
+            head.set_targets({k: v for k, v in LOOK_2017.items() if k in head.joint_names})
+            robot.clock.sleep(1.5)
+            app.click = _click(robot)
+        else:
+            app = DoorOpeningApp(robot, on_phase=on_phase)
+        try:
+            res = app.run(close=close)
+        except RomeoError as e:  # never lose a batch to one door
+            from apps.door_opening import EpisodeResult
+
+            res = EpisodeResult(False, None, failure_reason=f"{type(e).__name__}: {e}", failed_phase="?")
+        if not judged:
+            judged.update(_judge_open(robot, monitor))
+        gt = robot.ground_truth
+        row.update(app_success=res.success, app_door_angle=res.door_angle_rad, failure_reason=res.failure_reason,
+                   failed_phase=res.failed_phase, sim_time_s=res.sim_time_s, wall_time_s=res.wall_time_s,
+                   phases=[vars(p) for p in res.phases], **judged)
+        if close:
+            row["close_success"] = bool(judged["success"] and gt.hinge_angle() < CLOSED_HINGE and gt.latched())
+            row["final_hinge_rad"] = gt.hinge_angle()
+    # what went wrong, as ground truth sees it, when the app itself did not say
+    if not row["success"] and not row["failed_phase"]:
+        why = []
+        if row["hinge_rad"] < OPEN_HINGE:
+            why.append(f"hinge {row['hinge_rad']:.2f} rad < {OPEN_HINGE}")
+        if not row["released"]:
+            why.append("handle still held")
+        if row["rest_error_rad"] > REST_TOLERANCE:
+            why.append(f"arm {row['rest_error_rad']:.2f} rad from rest")
+        if row["limit_violations"]:
+            why.append(f"limit: {row['limit_violations'][0]}")
+        if row["self_collisions"]:
+            why.append(f"self-collision: {row['self_collisions'][0]}")
+        row["failed_phase"] = "judged"
+        row["failure_reason"] = "; ".join(why)
+    return row
+
+
+def _episode(job):
+    return run_episode(*job)
+
+
+def run_door_eval(args) -> int:
+    from tqdm import tqdm
+
+    from romeo_sdk.evaluation.perception_eval import _default_handles
+
+    if args.doors < 1:
+        raise RomeoError("--doors must be at least 1")
+    if args.workers < 1:
+        raise RomeoError("--workers must be at least 1")
+    mesh_dirs = tuple(str(d) for d in (_handle_dirs(args.handles) if args.handles else _default_handles()))
+    modes = ["ours", "seed"] if args.mode == "both" else [args.mode]
+    jobs = [(args.seed, i, m, args.close, mesh_dirs) for m in modes for i in range(args.doors)]
+    rows: list[dict] = []
+    with tqdm(total=len(jobs), desc="door episodes", unit="door", file=sys.stderr) as bar:
+        if args.workers == 1:
+            for j in jobs:
+                rows.append(_episode(j))
+                bar.update(1)
+        else:
+            import multiprocessing as mp
+
+            with mp.get_context("spawn").Pool(args.workers) as pool:
+                for r in pool.imap_unordered(_episode, jobs):
+                    rows.append(r)
+                    bar.set_postfix(ok=sum(x["success"] for x in rows))
+                    bar.update(1)
+    rows.sort(key=lambda r: (r["mode"], r["index"]))
+    out: dict = {"doors": args.doors, "seed": args.seed, "close": args.close, "mesh_handles": list(mesh_dirs)}
+    for m in modes:
+        sel = [r for r in rows if r["mode"] == m]
+        fig = _figures(sel, args.close)
+        out[m] = fig
+    main = out[modes[0]]
+    out.update({k: main[k] for k in ("success_rate", "close_success_rate", "episode_sim_time_s_median",
+                                     "episode_wall_s_median", "failures_by_phase")})
+    _print_table(out, modes)
+    json_path = Path(args.json)
+    fail_dir = json_path.with_suffix("").parent / (json_path.stem + "_failures")
+    failing = []
+    for r in rows:
+        if not r["success"]:
+            from romeo_sdk.world.door_spec import DoorSpec
+
+            fail_dir.mkdir(parents=True, exist_ok=True)
+            p = fail_dir / f"{r['mode']}_door_{r['index']:03d}.json"
+            DoorSpec.from_dict(r["door"]).save(p)
+            failing.append({"mode": r["mode"], "index": r["index"], "spec": str(p), "phase": r["failed_phase"],
+                            "reason": r["failure_reason"]})
+    out["failing_doors"] = failing
+    out["episodes"] = rows
+    write_figures(json_path, out)
+    if failing:
+        print(f"wrote {len(failing)} failing door specs to {fail_dir} (replay one: romeo door --door FILE)")
+    from romeo_sdk.evaluation.door_report import write_door_report
+
+    png = write_door_report(rows, json_path.with_suffix(".png"))
+    print(f"wrote {png}")
+    return 0
+
+
+def _handle_dirs(root: str) -> list[Path]:
+    base = Path(root)
+    if not base.is_dir():
+        raise RomeoError(f"handle mesh folder not found: {base}")
+    return sorted(d for d in base.iterdir() if d.is_dir() and any(d.glob("*.stl")))
+
+
+def _figures(rows: list[dict], close: bool) -> dict:
+    ok = [r for r in rows if r["success"]]
+    fails: dict[str, int] = {}
+    for r in rows:
+        if not r["success"]:
+            fails[r["failed_phase"] or "?"] = fails.get(r["failed_phase"] or "?", 0) + 1
+    fig = {
+        "episodes": len(rows),
+        "success_rate": len(ok) / len(rows),
+        "close_success_rate": (sum(bool(r.get("close_success")) for r in rows) / len(rows)) if close else None,
+        "episode_sim_time_s_median": float(np.median([r["sim_time_s"] for r in rows])),
+        "episode_wall_s_median": float(np.median([r["wall_time_s"] for r in rows])),
+        "app_says_success_but_judged_failed": sum(1 for r in rows if r["app_success"] and not r["success"]),
+        "judged_success_but_app_says_failed": sum(1 for r in rows if r["success"] and not r["app_success"]),
+        "failures_by_phase": dict(sorted(fails.items(), key=lambda kv: -kv[1])),
+        "limit_violation_episodes": sum(1 for r in rows if r["limit_violations"]),
+        "self_collision_episodes": sum(1 for r in rows if r["self_collisions"]),
+    }
+    for side in ("left", "right"):
+        s = [r for r in rows if r["door"]["hinge_side"] == side]
+        fig[f"success_rate_hinge_{side}"] = (sum(r["success"] for r in s) / len(s)) if s else None
+    return fig
+
+
+def _print_table(out: dict, modes: list[str]) -> None:
+    print(f"{'figure':40s}" + "".join(f"{m:>10s}" for m in modes) + f"{'target':>10s}")
+    for k, tgt in (("success_rate", ">= 0.95"), ("close_success_rate", ">= 0.90"),
+                   ("episode_sim_time_s_median", "<= 40"), ("episode_wall_s_median", "<= 15"),
+                   ("success_rate_hinge_left", ""), ("success_rate_hinge_right", "")):
+        vals = []
+        for m in modes:
+            v = out[m].get(k)
+            vals.append("-" if v is None else (f"{v:.3f}" if isinstance(v, float) and not math.isnan(v) else str(v)))
+        print(f"{k:40s}" + "".join(f"{v:>10s}" for v in vals) + f"{tgt:>10s}")
+    for m in modes:
+        print(f"{m}: failures by phase {out[m]['failures_by_phase']}")

@@ -95,7 +95,7 @@ class DoorOpeningApp:
         self.grip_fraction = self.cfg.grip_fraction
         self.grip_center = np.asarray(self.grip_spec.grasp_region_center, float)
         self.q_plan: list[dict[str, float]] = []
-        self.ik = KinematicIK(robot.model)
+        self.ik = KinematicIK(robot.model, margin=self.cfg.plan_margin)
 
     # ============================================================ running
     def run(self, close: bool = False) -> EpisodeResult:
@@ -433,9 +433,13 @@ class DoorOpeningApp:
         T_g = self._grasp_pose(self.door)
         self._ik_move(T_g, "onto the grip")
         self.hand.set_aperture(0.0, speed=1.0)
-        press = DoorGeometry.offset_pose(T_g, palm_out=-self.cfg.grasp_press)
-        self._follow(lambda t: press, 1.2, lambda: None)
-        self.clock.sleep(0.2)
+        # never press the fingers into the door: only what the clearance leaves
+        depth = max(0.0, min(self.cfg.grasp_press, self._clearance(T_g) - 0.004))
+        press = DoorGeometry.offset_pose(T_g, palm_out=-depth)
+        # press onto the grip only until the fingers start to wrap it (the 2017 "grasp while moving
+        # toward the door"); pushing on after the grip is held would force the wrist past its limits
+        self._follow(lambda t: press, 0.4, lambda: None)
+        self.clock.sleep(0.9)
         if not self._holding():
             raise PhaseError(f"the hand closed on nothing (aperture {self.hand.aperture():.2f})", retry=True)
         self.T_grasp = self._loop().sync()
@@ -492,7 +496,6 @@ class DoorOpeningApp:
         angle = self._read_door(meter)
         tugged = not opening
         reach = self._posture_for_arc(target - angle)
-        fling_from: float | None = None
         speed0 = loop.wbc.config.max_linear_speed
         loop.wbc.config.max_linear_speed = max(speed0, cfg.pull_speed * self.hinge_radius)
         while True:
@@ -523,23 +526,9 @@ class DoorOpeningApp:
                 T_ref = d.swing(-angle, self.hinge_radius) @ loop.sync()  # the unturned hand, door closed
                 best, best_t = None, self.clock.now()
                 if reach < target - angle - 1e-3:
-                    # the arm runs out before the door gets there: let go while it swings, short of the end
-                    fling_from = angle + max(0.0, reach - cfg.release_lead)
-            if opening and fling_from is not None and held >= fling_from:
-                self.hand.set_aperture(self.cfg.release_aperture)  # the grasp lets go at once
-                self.arm.stop()
-                self._drop_clear()  # out of the swinging panel's way
-                self.clock.sleep(cfg.coast_wait_s)
-                coasted = self._read_door(meter)
-                self.door_angle = coasted
-                loop.wbc.config.max_linear_speed = speed0
-                loop.wbc.set_posture_weight(loop.wbc.config.posture_weight)
-                if coasted < cfg.open_enough - 0.02:
-                    raise PhaseError(f"the arm's reach ends at {math.degrees(held):.1f} deg; released swinging, "
-                                     f"the door coasted to {math.degrees(coasted):.1f} deg only")
-                return (f"the arm's reach ends at {math.degrees(held):.1f} deg: released swinging, "
-                        f"the door coasted to {math.degrees(coasted):.1f} deg (panel)")
-            done = angle >= target if opening else (angle <= target + 0.01 and held <= 0.01)
+                    # the arm runs out of reach before the door gets there: pull to the end of the reach
+                    target = angle + reach
+            done = (max(angle, held) >= target - 0.005) if opening else (angle <= target + 0.01 and held <= 0.01)
             if done:
                 self.arm.stop()
                 break
@@ -608,17 +597,28 @@ class DoorOpeningApp:
         return abs(reached)
 
     def _drop_clear(self) -> None:
-        """Open hand straight down and off the panel: clear of a door that is still swinging."""
-        T = self._loop().sync()
+        """Open hand down and off the panel in a straight line: clear of a door that may still swing.
+
+        Straight (the QP on a Cartesian goal), never joint-space: a joint-space
+        path from beside an open panel can sweep the hand through it.
+        """
         n = self.door.swing(self.door_angle or 0.0, self.hinge_radius)[:3, :3] @ self.door.normal
-        for back, drop in ((0.04, 0.14), (0.02, 0.10), (0.0, 0.08)):
-            away = T.copy()
-            away[:3, 3] += n * back - self.door.up * drop
-            try:
-                self._ik_move(away, "dropping the hand clear", timeout=1.5, rot_weight=0.1, tol=(0.03, math.pi))
+        self._straight_off([(n * 0.04 - self.door.up * 0.14), (n * 0.02 - self.door.up * 0.10)], "dropping clear")
+
+    def _straight_off(self, offsets: list[np.ndarray], what: str) -> None:
+        """Move the hand by the first offset it can make (at least half of), in a straight line."""
+        loop = self._loop()
+        last = ""
+        for off in offsets:
+            T = loop.sync()
+            goal = T.copy()
+            goal[:3, 3] += off
+            rep = loop.move_to(goal, timeout=2.0, tol_pos=0.01, tol_rot=math.radians(10))
+            self._tick()
+            if rep.ok or rep.position_error < 0.5 * float(np.linalg.norm(off)):
                 return
-            except PhaseError:
-                continue
+            last = rep.reason or rep.outcome
+        raise PhaseError(f"{what}: {last}")
 
     def _unturn(self, door_angle: float) -> None:
         """The latch is clear: let the lever back to rest, so the wrist has its range for the pull."""
@@ -641,16 +641,18 @@ class DoorOpeningApp:
         raise PhaseError(f"the door panel is out of sight: {r.reason}")
 
     def _phase_release(self) -> str:
-        self.hand.set_aperture(self.cfg.release_aperture)
+        # only to the pre-shape: fully open, straight fingers would sweep into the panel behind the grip
+        self.hand.set_aperture(self.grip_spec.preshape_aperture)
         self.clock.sleep(self.cfg.release_wait_s)
         self._tick()
-        if self.hand.aperture() < 0.6 * self.cfg.release_aperture:
+        if self.hand.aperture() < 0.9 * self.grip_spec.preshape_aperture:
             raise PhaseError(f"the hand did not open (aperture {self.hand.aperture():.2f})")
         return f"hand open at {self.hand.aperture():.2f}"
 
     def _phase_retract(self) -> str:
         self._back_off()
-        self._drop_clear()
+        self.hand.set_aperture(self.cfg.release_aperture)  # clear of the door: open fully for rest
+        self._toward_rest()
         if not drive_to(self.arm, self.clock, self._posture("rest"), timeout=self.cfg.rest_timeout_s,
                         tolerance=self.cfg.rest_tolerance):
             raise PhaseError("the arm did not get back to rest")
@@ -665,29 +667,44 @@ class DoorOpeningApp:
             return f"arm at rest; door still at {math.degrees(angle):.1f} deg"
         return "arm at rest"
 
+    def _toward_rest(self) -> None:
+        """Straight down to the rest hand's height, then straight over to it: Cartesian legs, so the
+        arm never sweeps through a panel that stands open in front of it; joint space only at the end."""
+        rest = {**dict(zip(self.arm.joint_names, self.arm.state().position, strict=True)), **self._posture("rest")}
+        self.ik.set(rest)
+        tip = self._loop().wbc.arm.tip_frame
+        p_rest = self.ik.T_base(tip)[:3, 3]
+        T = self._loop().sync()
+        down = np.zeros(3)
+        down[2] = (p_rest[2] + self.cfg.rest_approach_height) - T[2, 3]
+        if down[2] < 0:
+            try:
+                self._straight_off([down, 0.5 * down], "lowering the hand")
+            except PhaseError:
+                pass  # as low as it goes; the joint-space move starts from there
+        T = self._loop().sync()
+        over = p_rest - T[:3, 3]
+        over[2] = 0.0
+        try:
+            self._straight_off([over, 0.6 * over], "bringing the hand beside the body")
+        except PhaseError:
+            pass
+
     def _back_off(self) -> None:
-        """Hand off the door with kinematics only: away from the panel, or down and away.
+        """Hand off the door with kinematics only, in a straight line: away from the panel, or down.
 
         After a pull the hand is close to the body, where "straight back" may be
         out of reach; dropping below the handle is then the way out (and the way
-        to rest). The first of the candidates the IK reaches is taken.
+        to rest).
         """
-        T = self._loop().sync()
         n = self.door.normal
         if self.door_angle:
             n = self.door.swing(self.door_angle, self.hinge_radius)[:3, :3] @ n
+        T = self._loop().sync()
+        palm = -T[:3, 1] * 0.03
         up, c = self.door.up, self.cfg
-        moves = [(c.retract_back, c.retract_up), (0.05, -0.10), (0.03, -0.16), (0.0, -0.12)]
-        last = None
-        for back, rise in moves:
-            away = DoorGeometry.offset_pose(T, palm_out=0.03, toward=n, distance=back)
-            away[:3, 3] += up * rise
-            try:
-                self._ik_move(away, "backing the hand off the door", rot_weight=0.1, tol=(0.03, math.pi))
-                return
-            except PhaseError as e:
-                last = e
-        raise last
+        self._straight_off([palm + n * c.retract_back + up * c.retract_up, palm + n * 0.05 - up * 0.10,
+                            n * 0.03 - up * 0.14], "backing the hand off the door")
 
     # ------------------------------------------------------------ close
     def _open_door(self) -> DoorGeometry:
@@ -722,9 +739,9 @@ class DoorOpeningApp:
 
     # ------------------------------------------------------------ abort
     def _let_go(self) -> None:
-        """Open the hand and lift it off the grip before a retry."""
+        """Open the hand (to the pre-shape, see release) and lift it off the grip before a retry."""
         self.arm.stop()
-        self.hand.set_aperture(1.0)
+        self.hand.set_aperture(self.grip_spec.preshape_aperture)
         self.clock.sleep(0.6)
         try:
             self._back_off()
@@ -736,7 +753,7 @@ class DoorOpeningApp:
         self._event("abort", "start", reason)
         self.arm.stop()
         try:
-            self.hand.set_aperture(1.0)
+            self.hand.set_aperture(self.grip_spec.preshape_aperture)
             self.clock.sleep(0.6)
             if self.door is not None and self.loop is not None:
                 try:
@@ -745,6 +762,7 @@ class DoorOpeningApp:
                     # no clear way off the door: hold still rather than sweep the arm through it
                     self._event("abort", "note", f"{e}; the arm holds where it is")
                     return
+            self.hand.set_aperture(1.0)
             drive_to(self.arm, self.clock, self._posture("rest"), timeout=self.cfg.rest_timeout_s,
                      tolerance=self.cfg.rest_tolerance)
         except (PhaseError, RomeoError) as e:

@@ -33,7 +33,8 @@ class DoorAppConfig:
     palm_yaw: float = 0.0  # about the palm normal (the grip tolerates the gripper's grasp angle)
     # the plan: hand orientations tried by IK over grasp, turn and arc; the one that reaches most wins
     plan_tilts: tuple[float, ...] = (-15 * DEG, 0.0, -30 * DEG, -45 * DEG, 15 * DEG, -60 * DEG, 30 * DEG)
-    finger_clearance: float = 0.006  # m the open hand keeps off the door face
+    finger_clearance: float = 0.008  # m the open hand keeps off the door face
+    plan_margin: float = 0.03  # rad the plan keeps from every joint limit (room for contact forces)
     plan_yaws: tuple[float, ...] = (5 * DEG, -10 * DEG, 20 * DEG, -25 * DEG, 35 * DEG, -40 * DEG)
     plan_grip_fractions: tuple[float, ...] = (0.72, 0.88, 0.55)  # tried in order, the next only if needed
     plan_finger_depths: tuple[float, ...] = (0.0, 0.024)  # m the grip sits further out along the fingers
@@ -64,15 +65,14 @@ class DoorAppConfig:
     pull_timeout_s: float = 8.0
     arc_posture_weight: float = 1e-2  # how hard the planned end-of-arc configuration draws the QP
     pull_stall_s: float = 1.0  # no door progress for this long ends the pull
-    release_lead: float = 0.03  # rad before the arm's planned reach ends that a swinging door is let go
-    coast_wait_s: float = 1.5  # s for a released door to come to rest
     meter_period_s: float = 0.25  # door plane measured this often while pulling
     # 9-10. release and retract
-    release_aperture: float = 1.0
+    release_aperture: float = 1.0  # once the hand is off the door (it lets go at the pre-shape)
     release_wait_s: float = 0.8
     retract_back: float = 0.10  # m away from the door before going to rest
     retract_up: float = 0.03
     rest_tolerance: float = 0.03  # rad per joint
+    rest_approach_height: float = 0.10  # m above the rest hand the Cartesian retract ends
     rest_timeout_s: float = 5.0
     # 11. close
     close_angle: float = 0.0  # rad, push back to the closed pose

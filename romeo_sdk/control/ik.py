@@ -16,13 +16,14 @@ from romeo_sdk.model import KinematicModel
 
 
 class KinematicIK:
-    def __init__(self, model: KinematicModel) -> None:
+    def __init__(self, model: KinematicModel, margin: float = 0.03) -> None:
         import pinocchio as pin
 
         self.pin = pin
         self.model = pin.buildModelFromUrdf(str(model.urdf_path))
         self.data = self.model.createData()
         self.q = pin.neutral(self.model)
+        self.margin = margin  # rad kept clear of every position limit
 
     def _idx(self, names) -> list[int]:
         return [self.model.joints[self.model.getJointId(n)].idx_q for n in names]
@@ -51,8 +52,8 @@ class KinematicIK:
         """Move ``joints`` so ``frame`` approaches ``T_target`` (base frame); returns the position error."""
         pin = self.pin
         idx = self._idx(joints)
-        lo = self.model.lowerPositionLimit[idx] + 0.03
-        hi = self.model.upperPositionLimit[idx] - 0.03
+        lo = self.model.lowerPositionLimit[idx] + self.margin
+        hi = self.model.upperPositionLimit[idx] - self.margin
         W = np.diag([1, 1, 1, rot_weight, rot_weight, rot_weight])
         for _ in range(iterations):
             T = self.T_base(frame)

@@ -23,7 +23,7 @@ from romeo_sdk.figures import write_figures
 OPEN_HINGE = 0.35
 CLOSED_HINGE = 0.05
 REST_TOLERANCE = 0.05
-LIMIT_TOLERANCE = 1e-3  # rad past the URDF limit that counts as a violation
+LIMIT_TOLERANCE = 0.005  # rad past the URDF limit (PyBullet's limits are soft) that counts as a violation
 
 
 def door_for(seed: int, index: int, mesh_dirs: list[str]):

@@ -556,8 +556,12 @@ class PyBulletHardware(Hardware):
     def _grasp(self, g) -> None:
         p = self.p
         hand = self.link_index[g.link]
-        T_world_hand = self._T_world_link(g.link)
-        T_world_hl = self.world.T_world_handle_link()
+        # constraint frames are relative to each link's centre of mass, not its URDF frame: using the
+        # URDF frame here tied the handle at an offset, and the first step yanked hand and lever together
+        st = p.getLinkState(self.robot, hand, computeForwardKinematics=True)
+        T_world_hand = pose_to_T(st[0], st[1])
+        hst = p.getLinkState(self.world.door, self.world.HANDLE, computeForwardKinematics=True)
+        T_world_hl = pose_to_T(hst[0], hst[1])
         T_hand_hl = inv_T(T_world_hand) @ T_world_hl
         pos, orn = self._pose(T_hand_hl)
         self.grasp_cid = p.createConstraint(self.robot, hand, self.world.door, self.world.HANDLE,

@@ -1,0 +1,197 @@
+"""The door app end to end on PyBullet, with injected faults; judged from ground truth."""
+
+from __future__ import annotations
+
+import ast
+import math
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from apps.door_opening import DoorOpeningApp
+from apps.door_opening.geometry import DoorGeometry, rotation_about_line
+from romeo_sdk import open_robot
+from romeo_sdk.world.door_spec import DoorSpec, HandleSpec, LatchSpec, RobotPlacement
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def door() -> DoorSpec:
+    """A door the app opens (hinge on the robot's right; drawn once from DoorSpec.random's ranges)."""
+    return DoorSpec(width=0.863, thickness=0.0434, hinge_side="right", hinge_damping=0.465, hinge_friction=0.34,
+                    latch=LatchSpec(unlock_angle=0.504),
+                    handle=HandleSpec(height=0.935, inset=0.070, lever_length=0.1226, grip_diameter=0.025,
+                                      standoff=0.0989),
+                    robot=RobotPlacement(forward=0.4608, lateral=0.0199, yaw=-0.0306), seed=109).validate()
+
+
+def arm_rest_error(robot) -> float:
+    arm = robot.right_arm
+    rest = robot.profile.postures["rest"]
+    q = arm.state().position
+    return max(abs(q[i] - rest.get(n, 0.0)) for i, n in enumerate(arm.joint_names))
+
+
+# ------------------------------------------------------------------ geometry
+def test_grasp_pose_puts_the_grip_in_the_grasp_region_across_the_fingers():
+    T_bh = np.eye(4)
+    T_bh[:3, :3] = np.column_stack([[0, 1.0, 0], [0, 0, -1.0], [-1.0, 0, 0]])  # lever +y, normal -x
+    T_bh[:3, 3] = [0.5, -0.2, 0.9]
+    d = DoorGeometry(T_bh, length=0.12, standoff=0.06, up=np.array([0, 0, 1.0]))
+    c = np.array([0.01, 0.015, 0.0])
+    for tilt, yaw in ((0.0, 0.0), (-0.5, 0.3), (0.4, -0.2)):
+        T = d.grasp_pose(0.7, tilt, c, yaw)
+        grip = d.grip_point(0.7)
+        assert np.allclose(T[:3, :3] @ c + T[:3, 3], grip)
+        # the grip runs along the tip's z within the yaw
+        assert abs(T[:3, 2] @ d.lever_dir) == pytest.approx(math.cos(yaw), abs=1e-9)
+
+
+def test_turn_moves_the_lever_end_down_and_swing_moves_the_handle_toward_the_robot():
+    for lever in ([0, 1.0, 0], [0, -1.0, 0]):
+        x = np.array(lever)
+        n = np.array([-1.0, 0, 0])
+        T = np.eye(4)
+        T[:3, :3] = np.column_stack([x, np.cross(n, x), n])
+        T[:3, 3] = [0.5, 0.0, 1.0]
+        d = DoorGeometry(T, 0.12, 0.06, np.array([0, 0, 1.0]))
+        end = T[:3, 3] + 0.12 * x
+        moved = d.turn(0.3) @ np.append(end, 1.0)
+        assert moved[2] < end[2] - 0.03
+        S = d.swing(0.2, 0.8)
+        assert (S @ np.append(T[:3, 3], 1.0))[:3] @ n > T[:3, 3] @ n + 0.1  # toward the robot
+        hinge = d.hinge_point(0.8)
+        assert np.allclose((S @ np.append(hinge, 1.0))[:3], hinge)
+
+
+def test_rotation_about_line_keeps_the_line():
+    M = rotation_about_line(np.array([0, 0, 2.0]), np.array([1.0, 2.0, 0]), 0.7)
+    assert np.allclose(M @ [1.0, 2.0, 5.0, 1.0], [1.0, 2.0, 5.0, 1.0])
+    assert not np.allclose(M @ [0, 0, 0, 1.0], [0, 0, 0, 1.0])
+
+
+# --------------------------------------------------------------- end to end
+def test_opens_a_door_end_to_end_judged_by_ground_truth():
+    from romeo_sdk.evaluation.door_eval import _judge_open, _Monitor
+
+    with open_robot("pybullet", world=door(), seed=109) as robot:
+        monitor = _Monitor(robot)
+        robot.clock.on_tick.append(monitor)
+        res = DoorOpeningApp(robot).run()
+        gt = robot.ground_truth
+        judged = _judge_open(robot, monitor)
+        assert res.success, res.one_line()
+        assert [p.name for p in res.phases if p.outcome == "ok"][-3:] == ["pull", "release", "retract"]
+        assert judged["success"], judged
+        assert gt.hinge_angle() >= 0.35
+        # the app's door angle is its own perception of the panel: within 1.5 deg of the hinge
+        assert abs(res.door_angle_rad - gt.hinge_angle()) < math.radians(1.5)
+        assert res.sim_time_s < 40
+
+
+def test_hidden_handle_aborts_with_a_reason_and_the_arm_never_moves():
+    spec = door()
+    spec.handle = replace(spec.handle, kind="none")
+    with open_robot("pybullet", world=spec, seed=1) as robot:
+        q0 = robot.right_arm.state().position.copy()
+        res = DoorOpeningApp(robot).run()
+        assert not res.success
+        assert res.failed_phase == "localize"
+        assert "no handle" in res.failure_reason
+        assert np.max(np.abs(robot.right_arm.state().position - q0)) < 0.01
+        assert arm_rest_error(robot) < 0.05
+
+
+def test_grasp_slipping_during_the_unlatch_is_detected_and_retried():
+    state = {"slipped": False, "n": 0}
+    with open_robot("pybullet", world=door(), seed=109) as robot:
+        hw = robot.hardware
+
+        def slip(phase: str) -> None:
+            if phase == "unlatch" and not state["slipped"]:
+                state["n"] += 1
+                if state["n"] == 40 and hw.grasp_cid is not None:  # 0.4 s into the turn: the grip slips out
+                    hw._release()
+                    state["slipped"] = True
+
+        res = DoorOpeningApp(robot, on_tick=slip).run()
+        assert state["slipped"]
+        retries = [p for p in res.phases if p.outcome == "retry"]
+        assert retries and retries[0].name == "unlatch" and "grasp lost" in retries[0].detail
+        assert res.success, res.one_line()  # the retry re-grasps and opens the door
+        assert robot.ground_truth.hinge_angle() >= 0.35
+
+
+def test_locked_door_aborts_cleanly_without_dragging_on_the_lock():
+    spec = door()
+    spec.latch = replace(spec.latch, locked=True)
+    with open_robot("pybullet", world=spec, seed=109) as robot:
+        gt = robot.ground_truth
+        res = DoorOpeningApp(robot).run()
+        assert not res.success
+        assert "latched or locked" in res.failure_reason
+        pulls = [p for p in res.phases if p.name == "pull"]
+        assert len(pulls) == 2  # one retry (turn again), then abort
+        assert sum(p.sim_time_s for p in pulls) < 3.0  # a tug, not a drag
+        assert gt.hinge_angle() < 0.01 and gt.latched()
+        assert not gt.grasped()
+
+
+def test_killed_mid_pull_the_watchdog_stops_the_arm():
+    class Killed(BaseException):
+        pass
+
+    state = {"n": 0}
+    with open_robot("pybullet", world=door(), seed=109) as robot:
+        hw = robot.hardware
+        names = robot.right_arm.joint_names
+
+        def kill(phase: str) -> None:
+            if phase == "pull":
+                state["n"] += 1
+                if state["n"] == 150:  # mid-pull: the app dies, no more commands
+                    state["moving"] = any(hw.v_cmd.get(n, 0.0) != 0.0 for n in names)
+                    raise Killed
+
+        with pytest.raises(Killed):
+            DoorOpeningApp(robot, on_tick=kill).run()
+        assert state["moving"]
+        watchdog = robot.profile.control.watchdog_timeout
+        robot.clock.sleep(watchdog + 0.05)  # time goes on on the robot; nobody commands
+        assert all(hw.v_cmd.get(n, 0.0) == 0.0 for n in names)
+        q1 = robot.right_arm.state().position.copy()
+        robot.clock.sleep(0.5)
+        assert np.max(np.abs(robot.right_arm.state().position - q1)) < 0.01
+
+
+def test_cli_door_writes_the_episode_json_and_exits_by_outcome(tmp_path):
+    from romeo_sdk.cli.main import main
+
+    spec_path = tmp_path / "door.json"
+    spec = door()
+    spec.handle = replace(spec.handle, kind="none")
+    spec.save(spec_path)
+    out = tmp_path / "ep.json"
+    assert main(["door", "--door", str(spec_path), "--json", str(out)]) == 1
+    import json
+
+    data = json.loads(out.read_text())
+    assert data["success"] is False and data["failure_reason"]
+    assert {"phases", "sim_time_s", "wall_time_s", "door_angle_rad"} <= set(data)
+    assert data["phases"][0]["name"] == "look" and "wall_time_s" in data["phases"][0]
+
+
+def test_apps_never_import_a_backend():
+    banned = ("romeo_backend_", "pybullet", "qi")
+    for path in (REPO / "apps").rglob("*.py"):
+        tree = ast.parse(path.read_text())
+        for node in ast.walk(tree):
+            mods = []
+            if isinstance(node, ast.Import):
+                mods = [a.name for a in node.names]
+            elif isinstance(node, ast.ImportFrom) and node.module:
+                mods = [node.module]
+            for m in mods:
+                assert not any(m == b or m.startswith(b) for b in banned), f"{path}: imports {m}"

@@ -256,7 +256,7 @@ class DoorOpeningApp:
         P = pts @ T_tip[:3, :3].T + T_tip[:3, 3]
         return float(np.min((P - self.door.axis_point) @ self.door.normal))
 
-    def _plan(self) -> str:
+    def _plan(self, arc: tuple[float, ...] | None = None, turn: bool = True, back: float | None = None) -> str:
         """Choose the hand's orientation on the grip so that grasp, turn and pull are all reachable.
 
         For each candidate (tilt about the grip, yaw about the palm normal) the
@@ -272,7 +272,9 @@ class DoorOpeningApp:
         tip = self._loop().wbc.arm.tip_frame
         joints = self.arm.joint_names
         best = None
-        n_poses = 4 + len(cfg.plan_arc)
+        arc = cfg.plan_arc if arc is None else arc
+        back = cfg.pregrasp_back if back is None else back
+        n_poses = 3 + int(turn) + len(arc)
         c0 = np.asarray(self.grip_spec.grasp_region_center, float)
         half = np.asarray(self.grip_spec.grasp_region_half_extents, float)
         for frac, depth, tilt, yaw in itertools.product(cfg.plan_grip_fractions, cfg.plan_finger_depths,
@@ -283,10 +285,11 @@ class DoorOpeningApp:
             T_over = DoorGeometry.offset_pose(T_g, palm_out=cfg.over_height)
             if min(self._clearance(T_over), self._clearance(T_g)) < cfg.finger_clearance:
                 continue
-            T_pre = DoorGeometry.offset_pose(T_over, toward=d.normal, distance=cfg.pregrasp_back)
+            T_pre = DoorGeometry.offset_pose(T_over, toward=d.normal, distance=back)
             T_turn = d.turn(cfg.turn_angle) @ T_g
             # the pull holds the lever back at rest once the latch is clear (see _phase_pull)
-            poses = [T_pre, T_over, T_g, T_turn] + [d.swing(a, self.hinge_radius) @ T_g for a in cfg.plan_arc]
+            poses = [T_pre, T_over, T_g] + ([T_turn] if turn else []) + [d.swing(a, self.hinge_radius) @ T_g
+                                                                         for a in arc]
             ik.set(start)
             sols, reached, worst = [], 0, 0.0
             for T in poses:
@@ -316,8 +319,9 @@ class DoorOpeningApp:
     def _over_pose(self, door: DoorGeometry) -> np.ndarray:
         return DoorGeometry.offset_pose(self._grasp_pose(door), palm_out=self.cfg.over_height)
 
-    def _pregrasp_pose(self, door: DoorGeometry) -> np.ndarray:
-        return DoorGeometry.offset_pose(self._over_pose(door), toward=door.normal, distance=self.cfg.pregrasp_back)
+    def _pregrasp_pose(self, door: DoorGeometry, back: float | None = None) -> np.ndarray:
+        back = self.cfg.pregrasp_back if back is None else back
+        return DoorGeometry.offset_pose(self._over_pose(door), toward=door.normal, distance=back)
 
     def _posture(self, name: str) -> dict[str, float]:
         post = self.robot.profile.postures.get(name, {})
@@ -652,10 +656,7 @@ class DoorOpeningApp:
     def _phase_retract(self) -> str:
         self._back_off()
         self.hand.set_aperture(self.cfg.release_aperture)  # clear of the door: open fully for rest
-        self._toward_rest()
-        if not drive_to(self.arm, self.clock, self._posture("rest"), timeout=self.cfg.rest_timeout_s,
-                        tolerance=self.cfg.rest_tolerance):
-            raise PhaseError("the arm did not get back to rest")
+        self._to_rest()
         self._tick()
         if self.phase == "retract":
             # the hand is clear: the door must still be where the pull left it
@@ -667,28 +668,57 @@ class DoorOpeningApp:
             return f"arm at rest; door still at {math.degrees(angle):.1f} deg"
         return "arm at rest"
 
-    def _toward_rest(self) -> None:
-        """Straight down to the rest hand's height, then straight over to it: Cartesian legs, so the
-        arm never sweeps through a panel that stands open in front of it; joint space only at the end."""
-        rest = {**dict(zip(self.arm.joint_names, self.arm.state().position, strict=True)), **self._posture("rest")}
-        self.ik.set(rest)
+    def _panel_hits(self, q: dict[str, float]) -> bool:
+        """Would the arm at ``q`` touch the open panel (as perceived: hinge, angle, face)? Kinematic check."""
+        d, ang = self.door, self.door_angle or 0.0
+        S = d.swing(ang, self.hinge_radius)
+        n, o = S[:3, :3] @ d.normal, S[:3, :3] @ d.axis_point + S[:3, 3]
+        hinge = d.hinge_point(self.hinge_radius)
+        u = S[:3, :3] @ -d.toward_hinge  # along the panel, hinge -> free edge
+        self.ik.set(q)
+        # the hand and the arm links the profile checks for self-collision
+        for frame in (self._loop().wbc.arm.tip_frame, *self.robot.profile.whole_body.self_collision_links):
+            p = self.ik.T_base(frame)[:3, 3]
+            along = (p - hinge) @ u
+            if -0.05 < along < self.hinge_radius + 0.15 and (p - o) @ n < self.cfg.panel_margin:
+                return True
+        return False
+
+    def _path_clear(self, q0: dict[str, float], q1: dict[str, float], samples: int = 12) -> bool:
+        return not any(self._panel_hits({n: q0[n] + (q1[n] - q0[n]) * k / samples for n in q0})
+                       for k in range(samples + 1))
+
+    def _to_rest(self) -> None:
+        """Back to rest without sweeping through the open panel.
+
+        The joint-space move to rest is checked against the perceived panel;
+        if it would cross it, the hand first goes straight down, then straight
+        away from the panel, and the check is repeated from there.
+        """
+        rest = self._posture("rest")
         tip = self._loop().wbc.arm.tip_frame
-        p_rest = self.ik.T_base(tip)[:3, 3]
-        T = self._loop().sync()
-        down = np.zeros(3)
-        down[2] = (p_rest[2] + self.cfg.rest_approach_height) - T[2, 3]
-        if down[2] < 0:
+        for leg in range(3):
+            st = self.arm.state()
+            q = dict(zip(st.names, st.position, strict=True))
+            if self._path_clear(q, rest):
+                break
+            T = self._loop().sync()
+            n = self.door.swing(self.door_angle or 0.0, self.hinge_radius)[:3, :3] @ self.door.normal
+            self.ik.set(rest)
+            p_rest = self.ik.T_base(tip)[:3, 3]
+            if leg == 0:
+                off = np.array([0.0, 0.0, min(0.0, p_rest[2] + self.cfg.rest_approach_height - T[2, 3])])
+            else:
+                off = n * 0.10
             try:
-                self._straight_off([down, 0.5 * down], "lowering the hand")
+                self._straight_off([off, 0.5 * off], "clearing the panel")
             except PhaseError:
-                pass  # as low as it goes; the joint-space move starts from there
-        T = self._loop().sync()
-        over = p_rest - T[:3, 3]
-        over[2] = 0.0
-        try:
-            self._straight_off([over, 0.6 * over], "bringing the hand beside the body")
-        except PhaseError:
-            pass
+                pass
+        else:
+            raise PhaseError("no way back to rest that clears the open door; the arm holds here")
+        if not drive_to(self.arm, self.clock, rest, timeout=self.cfg.rest_timeout_s,
+                        tolerance=self.cfg.rest_tolerance):
+            raise PhaseError("the arm did not get back to rest")
 
     def _back_off(self) -> None:
         """Hand off the door with kinematics only, in a straight line: away from the panel, or down.
@@ -714,22 +744,25 @@ class DoorOpeningApp:
         return DoorGeometry(T, d.length, d.standoff, d.up)
 
     def _phase_close_approach(self) -> str:
-        self.closed_door = self.door
+        """The handle where the pull left it; a new plan for grasping it there and pushing it shut."""
+        if not hasattr(self, "closed_door"):
+            self.closed_door = self.door
         self.door = self._open_door()
-        if not drive_to(self.arm, self.clock, self._posture("ready"), timeout=4.0, tolerance=0.03):
-            raise PhaseError("the arm did not reach the ready posture")
+        angle = self.door_angle or 0.0
+        plan = self._plan(arc=(-0.5 * angle, -angle), turn=False, back=self.cfg.close_pregrasp_back)
         self.hand.set_aperture(self.grip_spec.preshape_aperture)
-        self._ik_move(self._pregrasp_pose(self.door), "pre-grasp pose on the open door")
+        self._ik_move(self._pregrasp_pose(self.door, self.cfg.close_pregrasp_back), "pre-grasp pose on the open door")
         self._ik_move(self._over_pose(self.door), "over the handle of the open door")
-        return "palm over the grip of the open door"
+        return plan
 
     def _phase_close_grasp(self) -> str:
+        self._ik_move(self._over_pose(self.door), "over the handle of the open door")
         return self._phase_grasp()
 
     def _phase_push(self) -> str:
         self.door = self.closed_door
         self.T_ref_close = self.T_grasp_closed
-        return self._swing(0.0, opening=False)
+        return self._swing(self.cfg.close_angle, opening=False)
 
     def _phase_close_release(self) -> str:
         return self._phase_release()
@@ -763,8 +796,11 @@ class DoorOpeningApp:
                     self._event("abort", "note", f"{e}; the arm holds where it is")
                     return
             self.hand.set_aperture(1.0)
-            drive_to(self.arm, self.clock, self._posture("rest"), timeout=self.cfg.rest_timeout_s,
-                     tolerance=self.cfg.rest_tolerance)
+            if self.door is not None:
+                self._to_rest()
+            else:
+                drive_to(self.arm, self.clock, self._posture("rest"), timeout=self.cfg.rest_timeout_s,
+                         tolerance=self.cfg.rest_tolerance)
         except (PhaseError, RomeoError) as e:
             self._event("abort", "failed", str(e))
         finally:

@@ -73,9 +73,12 @@ class DoorAppConfig:
     retract_up: float = 0.03
     rest_tolerance: float = 0.03  # rad per joint
     rest_approach_height: float = 0.10  # m above the rest hand the Cartesian retract ends
+    panel_margin: float = 0.04  # m the arm keeps in front of the open panel on its way to rest
+
     rest_timeout_s: float = 5.0
     # 11. close
-    close_angle: float = 0.0  # rad, push back to the closed pose
+    close_angle: float = -0.015  # rad: push a little past closed, onto the frame, so the bolt snaps in
+    close_pregrasp_back: float = 0.04  # m; the open door's handle is close to the body
     close_timeout_s: float = 10.0
     # safety of the whole episode
     move_timeout_s: float = 5.0

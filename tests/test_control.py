@@ -22,7 +22,7 @@ from romeo_sdk.geometry import make_T, pose_error, so3_exp
 from romeo_sdk.model import KinematicModel
 from romeo_sdk.parts.arm import margined_limits
 from romeo_sdk.profiles.profile import load_profile
-from romeo_sdk.world.door_spec import DoorSpec
+from romeo_sdk.world.door_spec import DoorSpec, RobotPlacement
 
 PROFILE = load_profile("romeo")
 MODEL = KinematicModel(PROFILE)
@@ -221,6 +221,7 @@ def test_wrist_marker_gives_the_hand_pose():
     from romeo_sdk.perception.marker import MarkerDetector, T_frame_marker
 
     spec = DoorSpec.random(1)
+    spec.robot = RobotPlacement(forward=0.38, lateral=0.0, yaw=0.0)  # straight ahead: hand and door in view
     with open_robot("pybullet", world=spec, seed=0) as r:
         r.head.set_targets(r.profile.posture("look_door", r.head.joint_names), speed=0.5)
         drive_to(r.right_arm, r.clock, r.profile.posture("ready", r.right_arm.joint_names), timeout=2.5)

@@ -114,12 +114,16 @@ def test_grasp_slipping_during_the_unlatch_is_detected_and_retried():
                 state["n"] += 1
                 if state["n"] == 40 and hw.grasp_cid is not None:  # 0.4 s into the turn: the grip slips out
                     hw._release()
+                    hw._update_grasp = lambda: None  # and stays out (mock hardware fault)
                     state["slipped"] = True
+            elif state["slipped"] and phase in ("over", "grasp"):
+                hw.__dict__.pop("_update_grasp", None)  # the fault clears: the retry can grasp again
 
         res = DoorOpeningApp(robot, on_tick=slip).run()
         assert state["slipped"]
         retries = [p for p in res.phases if p.outcome == "retry"]
-        assert retries and retries[0].name == "unlatch" and "grasp lost" in retries[0].detail
+        assert retries, res.one_line()
+        assert retries[0].name == "unlatch" and "grasp lost" in retries[0].detail
         assert res.success, res.one_line()  # the retry re-grasps and opens the door
         assert robot.ground_truth.hinge_angle() >= 0.35
 
@@ -133,8 +137,8 @@ def test_locked_door_aborts_cleanly_without_dragging_on_the_lock():
         assert not res.success
         assert "latched or locked" in res.failure_reason
         pulls = [p for p in res.phases if p.name == "pull"]
-        assert len(pulls) == 2  # one retry (turn again), then abort
-        assert sum(p.sim_time_s for p in pulls) < 3.0  # a tug, not a drag
+        assert len(pulls) == 1  # the lever was turned all the way: no second try against a lock
+        assert pulls[0].sim_time_s < 2.0  # a tug, not a drag
         assert gt.hinge_angle() < 0.01 and gt.latched()
         assert not gt.grasped()
 

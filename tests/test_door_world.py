@@ -12,7 +12,7 @@ import pytest
 
 from romeo_sdk import open_robot
 from romeo_sdk.geometry import R_to_quat, inv_T, make_T, pose_to_T
-from romeo_sdk.world.door_spec import DoorSpec
+from romeo_sdk.world.door_spec import DoorSpec, RobotPlacement
 from tests.conftest import SHARED_HANDLES, mesh_handle_dirs
 
 
@@ -138,6 +138,7 @@ def _nudge_grip_to_region(robot) -> None:
 
 def test_grasp_only_when_the_closed_hand_encloses_the_grip():
     spec = DoorSpec.random(8)
+    spec.robot = RobotPlacement(forward=0.38, lateral=0.0, yaw=0.0)  # the door well clear of the open fingers
     with open_robot("pybullet", world=spec, seed=0) as robot:
         hand, clock, gt = robot.right_hand, robot.clock, robot.ground_truth
         hand.close()

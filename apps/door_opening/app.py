@@ -159,7 +159,9 @@ class DoorOpeningApp:
             self.grasp_attempts += 1
             self._let_go()
             return "close_approach" if name == "close_grasp" else "over"
-        if name == "pull" and self.turn_attempts < 1:
+        if name == "pull" and self.turn_attempts < 1 and self.turned < self.cfg.turn_angle - self.cfg.turn_agree:
+            # the lever may not have reached its unlock angle: turn once more; a lever that was
+            # turned all the way and a door that still does not move is locked: abort
             self.turn_attempts += 1
             return "unlatch"
         return None
@@ -452,7 +454,7 @@ class DoorOpeningApp:
         return f"holding at aperture {self.hand.aperture():.2f}"
 
     def _phase_unlatch(self) -> str:
-        angle = self.cfg.turn_angle * (1.15 if self.turn_attempts else 1.0)
+        angle = self.cfg.turn_angle
         T0 = self._loop().sync()
         d, T = self.door, self.cfg.turn_time_s
         self._posture_toward(d.turn(angle) @ T0)
@@ -499,6 +501,7 @@ class DoorOpeningApp:
         last_read, best, best_t = -1.0, None, t0
         angle = self._read_door(meter)
         tugged = not opening
+        unturned = not opening
         reach = self._posture_for_arc(target - angle)
         speed0 = loop.wbc.config.max_linear_speed
         loop.wbc.config.max_linear_speed = max(speed0, cfg.pull_speed * self.hinge_radius)
@@ -525,6 +528,11 @@ class DoorOpeningApp:
                     raise PhaseError(f"the door did not move after a {100 * cfg.tug_distance:.0f} cm tug "
                                       f"(panel at {math.degrees(angle):.1f} deg): still latched or locked",
                                       retry=True)
+            if opening and tugged and not unturned and max(angle, held) >= cfg.unturn_after:
+                # well past the latch's re-engage zone: let the lever back to rest for the wrist's sake
+                unturned = True
+                self.arm.stop()
+                angle = self._read_door(meter)
                 self._unturn(angle)
                 reach = self._posture_for_arc(target - angle)
                 T_ref = d.swing(-angle, self.hinge_radius) @ loop.sync()  # the unturned hand, door closed
@@ -544,6 +552,9 @@ class DoorOpeningApp:
                 if not opening and angle <= 0.03:
                     break
                 loop.wbc.config.max_linear_speed = speed0
+                if not tugged:
+                    raise PhaseError(f"the door did not move under a pull (panel at {math.degrees(angle):.1f} deg): "
+                                     f"still latched or locked", retry=True)
                 raise PhaseError(f"the door stopped at {math.degrees(angle):.1f} deg "
                                   f"({'stalled' if now - best_t > cfg.pull_stall_s else 'timed out'}), "
                                   f"target {math.degrees(target):.0f} deg")

@@ -58,6 +58,7 @@ class DoorAppConfig:
     # the door plane must have turned this much after the tug (and be past the latch's re-engage
     # zone, so the lever may go back to rest)
     tug_min_angle: float = 1.2 * DEG
+    unturn_after: float = 4 * DEG  # door angle past which the lever is let back to rest
     open_angle: float = 0.41  # rad to pull to (success needs 0.35)
     open_enough: float = 0.37  # rad; a pull that stalls beyond this is taken as done
     pull_speed: float = 0.22  # rad/s of door rotation asked for

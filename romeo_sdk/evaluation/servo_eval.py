@@ -28,11 +28,15 @@ from romeo_sdk.geometry import make_T, pose_error, so3_exp
 
 
 def _sample(seed: int, index: int):
-    from romeo_sdk.world.door_spec import DoorSpec
+    from romeo_sdk.world.door_spec import DoorSpec, RobotPlacement
 
     rng = np.random.default_rng([seed, index])
     vseed = int(rng.integers(0, 2**31 - 1))
     spec = DoorSpec.random(vseed)
+    # PBVS is measured where its figures were first taken: the robot straight in front of the handle
+    # (the door app's placements, beside the swing, came later and would move the goalposts)
+    spec.robot = RobotPlacement(forward=float(rng.uniform(0.33, 0.40)), lateral=float(rng.uniform(-0.04, 0.04)),
+                                yaw=float(rng.uniform(-8, 8)) * math.pi / 180)
     # offset in the handle frame (x lever, z out of the door): in front of the grip
     p = np.array([rng.uniform(0.02, 0.07), rng.uniform(-0.03, 0.03), rng.uniform(0.10, 0.17)])
     return vseed, spec, p, rng

@@ -215,6 +215,7 @@ class PyBulletHardware(Hardware):
         for n, v in self.profile.postures.get("rest", {}).items():
             self.q_target[n] = v
         self.hand_state = {g.joint: self.q_target.get(g.joint, 1.0) for g in self.profile.grippers.values()}
+        self._hand_refresh: set[str] = set()  # hands whose finger targets must be re-sent (see _release)
         self.hand_goal = dict(self.hand_state)
         self.hand_speed = {g.joint: g.speed for g in self.profile.grippers.values()}
         self.mimic = {g.joint: self.model.mimics_of(g.joint) for g in self.profile.grippers.values()}
@@ -361,7 +362,8 @@ class PyBulletHardware(Hardware):
                 moved_f.append(self.effort[n])
         for j, h in self.hand_state.items():
             goal = self.hand_goal[j]
-            if h != goal:
+            if h != goal or j in self._hand_refresh:
+                self._hand_refresh.discard(j)
                 step = self.hand_speed[j] * dt
                 h = goal if abs(goal - h) <= step else h + np.sign(goal - h) * step
                 self.hand_state[j] = h
@@ -575,6 +577,9 @@ class PyBulletHardware(Hardware):
         if self.grasp_cid is not None:
             self.p.removeConstraint(self.grasp_cid)
             self.grasp_cid = None
+            if self._grasp_joint is not None:
+                # the fingers no longer stall on the grip: drive them to where the hand is commanded
+                self._hand_refresh.add(self._grasp_joint)
             self._grasp_joint = None
 
 

@@ -74,7 +74,7 @@ class DoorAppConfig:
     retract_up: float = 0.03
     rest_tolerance: float = 0.03  # rad per joint
     rest_approach_height: float = 0.10  # m above the rest hand the Cartesian retract ends
-    panel_margin: float = 0.12  # m the arm frames keep in front of the open panel (links are ~10 cm)
+    panel_margin: float = 0.04  # m the arm keeps in front of the open panel on its way to rest
 
     rest_timeout_s: float = 5.0
     # 11. close

@@ -52,7 +52,6 @@ from .geometry import DoorGeometry, angle_between, rotation_about_line
 OPEN_PHASES = ("look", "localize", "approach", "pbvs", "over", "grasp", "unlatch", "pull", "release", "retract")
 CLOSE_PHASES = ("close_approach", "close_grasp", "push", "close_release", "close_retract")
 
-_DEBUG = bool(__import__("os").environ.get("ROMEO_DOOR_DEBUG"))
 PhaseHook = Callable[[str, str, str], None]  # (phase, event start|ok|failed|retry, detail)
 
 
@@ -566,9 +565,6 @@ class DoorOpeningApp:
             if not res.ok:
                 self.arm.stop()
                 raise PhaseError(f"the QP refused the swing: {res.reason}")
-            if _DEBUG and int(now * 100) % 25 == 0:
-                print(f"    t {now - t0:5.2f} panel {math.degrees(angle):5.1f} held {math.degrees(held):5.1f} "
-                      f"R {self.hinge_radius:.2f} pe {1000 * res.position_error:4.1f} lim {res.limiting}")
             loop.send(res)
             self._tick()
             self._check_grasp()
@@ -772,7 +768,6 @@ class DoorOpeningApp:
 
     def _phase_push(self) -> str:
         self.door = self.closed_door
-        self.T_ref_close = self.T_grasp_closed
         return self._swing(self.cfg.close_angle, opening=False)
 
     def _phase_close_release(self) -> str:

@@ -80,6 +80,5 @@ class DoorAppConfig:
     # 11. close
     close_angle: float = -0.015  # rad: push a little past closed, onto the frame, so the bolt snaps in
     close_pregrasp_back: float = 0.04  # m; the open door's handle is close to the body
-    close_timeout_s: float = 10.0
     # safety of the whole episode
     move_timeout_s: float = 5.0

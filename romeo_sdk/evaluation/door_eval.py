@@ -151,6 +151,7 @@ def _episode(job):
 def run_door_eval(args) -> int:
     from tqdm import tqdm
 
+    from romeo_sdk.cli.main import _handle_dirs
     from romeo_sdk.evaluation.perception_eval import _default_handles
 
     if args.doors < 1:
@@ -206,13 +207,6 @@ def run_door_eval(args) -> int:
     png = write_door_report(rows, json_path.with_suffix(".png"))
     print(f"wrote {png}")
     return 0
-
-
-def _handle_dirs(root: str) -> list[Path]:
-    base = Path(root)
-    if not base.is_dir():
-        raise RomeoError(f"handle mesh folder not found: {base}")
-    return sorted(d for d in base.iterdir() if d.is_dir() and any(d.glob("*.stl")))
 
 
 def _figures(rows: list[dict], close: bool) -> dict:

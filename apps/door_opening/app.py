@@ -607,15 +607,6 @@ class DoorOpeningApp:
         loop.wbc.set_posture_weight(self.cfg.arc_posture_weight)
         return abs(reached)
 
-    def _drop_clear(self) -> None:
-        """Open hand down and off the panel in a straight line: clear of a door that may still swing.
-
-        Straight (the QP on a Cartesian goal), never joint-space: a joint-space
-        path from beside an open panel can sweep the hand through it.
-        """
-        n = self.door.swing(self.door_angle or 0.0, self.hinge_radius)[:3, :3] @ self.door.normal
-        self._straight_off([(n * 0.04 - self.door.up * 0.14), (n * 0.02 - self.door.up * 0.10)], "dropping clear")
-
     def _straight_off(self, offsets: list[np.ndarray], what: str) -> None:
         """Move the hand by the first offset it can make (at least half of), in a straight line."""
         loop = self._loop()

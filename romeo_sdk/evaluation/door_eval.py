@@ -73,14 +73,12 @@ def _judge_open(robot, monitor: _Monitor) -> dict:
 
 def _click(robot) -> tuple[float, float]:
     """The 2017 operator's click on the grip (the evaluator plays the user of the seed recipe)."""
+    from romeo_sdk.evaluation.perception_eval import _click as click_at
     from romeo_sdk.geometry import inv_T
 
     cam = next(iter(robot.cameras.values()))
-    gt = robot.ground_truth
-    T = inv_T(cam.T_base_camera()) @ gt.T_base_handle()
-    p = T[:3, 3] + T[:3, 0] * 0.06 + T[:3, 2] * 0.05
-    k = cam.intrinsics
-    return (float(k.fx * p[0] / p[2] + k.cx), float(k.fy * p[1] / p[2] + k.cy))
+    T = inv_T(cam.T_base_camera()) @ robot.ground_truth.T_base_handle()
+    return click_at(cam.intrinsics, T, along=0.06)
 
 
 def run_episode(seed: int, index: int, mode: str = "ours", close: bool = False,

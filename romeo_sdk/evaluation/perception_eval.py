@@ -267,10 +267,10 @@ def run_views(views: list[View], methods: list[str], noise: bool, frames: int, p
     return out
 
 
-def _click(k, T_cam_handle: np.ndarray) -> tuple[float, float]:
-    """Where an operator would click: the grip, a few centimetres along the lever from the axis."""
-    p = T_cam_handle[:3, :3] @ np.array([0.04, 0.0, 0.05]) + T_cam_handle[:3, 3]
-    return (k.fx * p[0] / p[2] + k.cx, k.fy * p[1] / p[2] + k.cy)
+def _click(k, T_cam_handle: np.ndarray, along: float = 0.04) -> tuple[float, float]:
+    """Where an operator would click: the grip, ``along`` m along the lever from the axis."""
+    p = T_cam_handle[:3, :3] @ np.array([along, 0.0, 0.05]) + T_cam_handle[:3, 3]
+    return (float(k.fx * p[0] / p[2] + k.cx), float(k.fy * p[1] / p[2] + k.cy))
 
 
 def _median(x) -> float | None:

@@ -37,3 +37,7 @@ class ConnectionLostError(RomeoError, ConnectionError):
 
 class PerceptionInputError(RomeoError, ValueError):
     """A frame handed to perception is malformed (wrong size, intrinsics that do not match)."""
+
+
+class ReplayEndedError(ConnectionLostError):
+    """A replay was asked for data past the end of its recording (or before its start)."""

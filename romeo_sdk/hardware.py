@@ -54,6 +54,9 @@ class Hardware(ABC):
     """One connected robot, as a backend exposes it."""
 
     clock: Clock
+    # the fixed step of a lock-step clock (a simulator's physics step), None for wall-clock robots:
+    # a recording keeps it so that its replay's clock lands on the same instants, bit for bit
+    clock_step: float | None = None
 
     @abstractmethod
     def connect(self) -> None: ...

@@ -102,9 +102,14 @@ def open_robot(
         from romeo_sdk.recording import Recorder, RecordingHardware
 
         meta = {"robot": prof.name, "backend": uri, "seed": str(seed), "versions": _versions()}
+        if hw.clock_step is not None:
+            meta["clock_step"] = repr(float(hw.clock_step))
         if world is not None and hasattr(world, "to_json"):
             meta["door_spec"] = world.to_json(indent=None)
-        hw = RecordingHardware(hw, Recorder(record, meta))
+        hands = [a.tip_frame for a in prof.arms.values()]
+        # the transforms the tap records beside each camera frame (a re-run compares only the app's own)
+        meta["sensor_frames"] = [f"{c}_optical" for c in prof.cameras] + hands
+        hw = RecordingHardware(hw, Recorder(record, meta), frames=hands)
     return Robot(hw, parsed, options)
 
 

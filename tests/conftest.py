@@ -10,8 +10,8 @@ import pytest
 from romeo_sdk import open_robot
 from romeo_sdk.world.door_spec import DoorSpec
 
-# Backends the contract suite must pass; replay and naoqi join when they exist.
-CONTRACT_BACKENDS = ["pybullet"]
+# Backends the contract suite must pass; naoqi joins when it exists.
+CONTRACT_BACKENDS = ["pybullet", "replay"]
 
 REPO = Path(__file__).resolve().parents[1]
 # third-party mesh handles: ../shared/handles beside the clone (as in CI), or $ROMEO_HANDLES
@@ -30,9 +30,23 @@ def backend_uri(request) -> str:
 
 
 @pytest.fixture
-def robot(backend_uri):
-    with open_robot(backend_uri, world=DoorSpec.random(3), seed=7) as r:
+def robot(backend_uri, request, tmp_path):
+    if backend_uri != "replay":
+        with open_robot(backend_uri, world=DoorSpec.random(3), seed=7) as r:
+            yield r
+        return
+    # A replay can only answer what was recorded: the test first runs on PyBullet with a recorder
+    # attached, then again on the replay of that recording. It must pass on the replayed sensors,
+    # and every command it sends must be the one recorded, bit for bit.
+    path = tmp_path / "contract.mcap"
+    params = getattr(request.node, "callspec", None)
+    kwargs = {k: v for k, v in (params.params.items() if params else []) if k != "backend_uri"}
+    with open_robot("pybullet", world=DoorSpec.random(3), seed=7, record=path) as r:
+        request.function(r, **kwargs)
+    with open_robot(f"replay:{path}") as r:
         yield r
+    report = r.hardware.replay_report()
+    assert report.ok, report.render()
 
 
 def feed(arm, clock, v, seconds: float, tick: float = 0.01):

@@ -200,6 +200,8 @@ def _run(uri: str, seed: int):
 
 
 def test_same_seed_same_run_bit_for_bit(backend_uri):
+    if backend_uri == "replay":
+        pytest.skip("a replay has no seed to vary: it returns its recording (test_replay re-runs one bit for bit)")
     t1, f1 = _run(backend_uri, 11)
     t2, f2 = _run(backend_uri, 11)
     assert np.array_equal(t1, t2)

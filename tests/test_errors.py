@@ -25,7 +25,7 @@ def test_unknown_backend_lists_installed_ones():
     assert "gazebo" in str(e.value) and "pybullet" in str(e.value)
 
 
-@pytest.mark.parametrize("uri", ["replay:run.mcap", "naoqi://127.0.0.1:9559"])
+@pytest.mark.parametrize("uri", ["naoqi://127.0.0.1:9559"])
 def test_registered_placeholders_say_not_implemented(uri):
     with pytest.raises(BackendUnavailableError, match="not implemented yet"):
         open_robot(uri)

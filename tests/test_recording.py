@@ -47,6 +47,11 @@ def test_file_reads_back_with_crcs_and_foxglove_schemas(recording):
         assert names["/camera/calibration"] == "foxglove.CameraCalibration"
         assert names["/joint_states"] == names["/commands/velocities"] == "foxglove.JointStates"
         assert names["/tf"] == "foxglove.FrameTransform" and names["/log"] == "foxglove.Log"
+        # what a replay needs exactly and Foxglove's schemas cannot carry: JSON with a JSON schema
+        assert names["/camera/frame_info"] == "romeo.FrameInfo" and names["/hands"] == "romeo.HandState"
+        for c in summary.channels.values():
+            if c.topic in ("/camera/frame_info", "/hands"):
+                assert c.message_encoding == "json" and summary.schemas[c.schema_id].encoding == "jsonschema"
         meta = {m.name: m.metadata for m in reader.iter_metadata()}
         assert meta["romeo"]["robot"] == "romeo" and DoorSpec.from_json(meta["romeo"]["door_spec"]).seed == 2
         assert meta["romeo.stats"]["dropped_messages"] == "0"
@@ -174,4 +179,5 @@ def test_bench_record_cli_writes_figures(tmp_path):
     assert main(["bench", "record", "--seconds", "1", "--repeats", "1", "--json", str(out)]) == 0
     doc = json.loads(out.read_text())
     assert doc["tick_ms_recording_off"] > 0 and doc["tick_ms_recording_on"] > 0 and doc["mb_per_min"] > 0
-    assert doc["replay_speed_x"] is None  # not measured: no replay backend yet, and it says so
+    # the door episode re-ran on its recording, bit for bit, and faster than it was recorded
+    assert doc["replay_bit_exact"] and doc["replay_speed_x"] > 1.0 and doc["episode_recorded_s"] > 5.0

@@ -80,7 +80,7 @@ class DoorOpeningApp:
         self.on_phase = on_phase
         self.before_phase = before_phase  # --step: wait for a key press
         self.on_tick = on_tick  # called every control tick with the phase name (tests inject faults here)
-        self.localizer = make_localizer("ours")
+        self.localizer = make_localizer("ours", **self.cfg.perception)
         self.loop: ArmLoop | None = None
         self.door: DoorGeometry | None = None
         self.phase = ""
@@ -101,6 +101,10 @@ class DoorOpeningApp:
         t_sim0, t_wall0 = self.clock.now(), time.perf_counter()
         result = EpisodeResult(success=False, door_angle_rad=None)
         order = list(OPEN_PHASES) + (list(CLOSE_PHASES) if close else [])
+        rec = getattr(self.robot.hardware, "recorder", None)
+        if rec is not None and hasattr(rec, "add_metadata"):  # what `romeo replay` needs to re-run it
+            rec.add_metadata("romeo.app", {"app": "door_opening", "close": "true" if close else "false",
+                                           "config": self.cfg.to_json()})
         i = 0
         try:
             while i < len(order):
@@ -387,7 +391,7 @@ class DoorOpeningApp:
                 up = np.array([0.0, 0.0, 1.0])
                 self.door = DoorGeometry(T, float(est.length), float(est.standoff), up)
                 self._log_tf("handle_estimate", T)
-                return est.summary()
+                return est.summary(timing=False)
         return None
 
     def _phase_approach(self) -> str:
@@ -427,6 +431,7 @@ class DoorOpeningApp:
             raise PhaseError(f"PBVS did not converge: {rep.outcome}, {1000 * rep.position_error:.0f} mm off "
                               f"{rep.reason}")
         self._log_tf("handle_estimate", self.door.T_base_handle)
+        self._log_door(0.0)
         return f"{rep.outcome} at {1000 * rep.position_error:.1f} mm, {math.degrees(rep.orientation_error):.1f} deg"
 
     def _phase_over(self) -> str:
@@ -510,6 +515,7 @@ class DoorOpeningApp:
                 last_read = now
                 r = meter.read(self._frame(cfg.meter_resolution))
                 if r.ok:
+                    self._log_door(r.angle)
                     angle = r.angle
                     if r.hinge_radius is not None and 0.4 < r.hinge_radius < 1.4:
                         self.hinge_radius = r.hinge_radius
@@ -637,6 +643,7 @@ class DoorOpeningApp:
         for _ in range(3):
             r = meter.read(self._frame(self.cfg.meter_resolution))
             if r.ok:
+                self._log_door(r.angle)
                 self.door_angle = r.angle
                 return r.angle
             self.clock.sleep(0.05)
@@ -807,6 +814,13 @@ class DoorOpeningApp:
         rec = getattr(self.robot.hardware, "recorder", None)
         if rec is not None:
             rec.log_transform("base_link", child, T, self.clock.now())
+            if child == "handle_estimate" and hasattr(rec, "log_handle_marker") and self.door is not None:
+                rec.log_handle_marker(T, self.door.length, self.clock.now())
+
+    def _log_door(self, angle: float) -> None:
+        """The perceived door plane (on the panel at the handle's axis, z its normal), as it swings."""
+        if self.door is not None:
+            self._log_tf("door_plane", self.door.swing(angle, self.hinge_radius) @ self.door.T_base_handle)
 
 
 __all__ = ["CLOSE_PHASES", "OPEN_PHASES", "DoorOpeningApp"]

@@ -23,9 +23,50 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--overview", help="write a third-person PNG of the end state here (simulation)")
 
 
-def run(args: argparse.Namespace) -> int:
+def progress(robot, phases: list[str]):
+    """A phase progress bar and the hook that drives it (phase outcomes printed above the bar)."""
     from tqdm import tqdm
 
+    bar = tqdm(total=len(phases), desc="door", unit="phase", file=sys.stderr,
+               bar_format="{desc} |{bar}| {n}/{total} phases [{elapsed}]")
+
+    def on_phase(name: str, event: str, detail: str) -> None:
+        t = robot.clock.now()
+        if event == "start":
+            bar.set_description_str(f"{name:>14s}")
+        elif event in ("ok", "failed", "retry"):
+            tqdm.write(f"[{t:6.2f} s] {name:14s} {event:6s} {detail}", file=sys.stderr)
+            if event == "ok" and name in phases:
+                bar.update(1)
+        elif name == "abort" or event == "note":
+            tqdm.write(f"[{t:6.2f} s] {name:14s} {event:6s} {detail}", file=sys.stderr)
+
+    return bar, on_phase
+
+
+def replayer(app_meta: dict[str, str], overrides: dict):
+    """The app as a recording says it ran (its configuration, ``close``), with ``overrides``: for ``romeo replay``.
+
+    The configuration is checked here, before any robot is opened; the returned
+    function runs the episode on a robot.
+    """
+    from apps.door_opening import CLOSE_PHASES, OPEN_PHASES, DoorAppConfig, DoorOpeningApp
+
+    config = DoorAppConfig.from_json(app_meta.get("config", "{}")).with_overrides(overrides)
+    close = app_meta.get("close") == "true"
+    phases = list(OPEN_PHASES) + (list(CLOSE_PHASES) if close else [])
+
+    def run_on(robot):
+        bar, on_phase = progress(robot, phases)
+        try:
+            return DoorOpeningApp(robot, config, on_phase=on_phase).run(close=close)
+        finally:
+            bar.close()
+
+    return run_on
+
+
+def run(args: argparse.Namespace) -> int:
     from apps.door_opening import CLOSE_PHASES, OPEN_PHASES, DoorOpeningApp
     from romeo_sdk.cli.main import door_from_args
     from romeo_sdk.figures import write_figures
@@ -43,19 +84,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"door: {spec.to_json(indent=None)}", file=sys.stderr)
     phases = list(OPEN_PHASES) + (list(CLOSE_PHASES) if args.close else [])
     with open_robot(uri, world=spec, seed=seed, record=args.record) as robot:
-        bar = tqdm(total=len(phases), desc="door", unit="phase", file=sys.stderr,
-                   bar_format="{desc} |{bar}| {n}/{total} phases [{elapsed}]")
-
-        def on_phase(name: str, event: str, detail: str) -> None:
-            t = robot.clock.now()
-            if event == "start":
-                bar.set_description_str(f"{name:>14s}")
-            elif event in ("ok", "failed", "retry"):
-                tqdm.write(f"[{t:6.2f} s] {name:14s} {event:6s} {detail}", file=sys.stderr)
-                if event == "ok" and name in phases:
-                    bar.update(1)
-            elif name == "abort" or event == "note":
-                tqdm.write(f"[{t:6.2f} s] {name:14s} {event:6s} {detail}", file=sys.stderr)
+        bar, on_phase = progress(robot, phases)
 
         def before(name: str) -> None:
             bar.clear()
@@ -64,11 +93,14 @@ def run(args: argparse.Namespace) -> int:
         app = DoorOpeningApp(robot, on_phase=on_phase, before_phase=before if args.step else None)
         result = app.run(close=args.close)
         bar.close()
+        report = robot.hardware.replay_report() if hasattr(robot.hardware, "replay_report") else None
         if args.overview and robot.ground_truth is not None:
             from romeo_sdk.imaging import write_png
 
             print(f"wrote {write_png(args.overview, robot.ground_truth.overview_image(960, 720))}")
     print(result.one_line())
+    if report is not None:
+        print(report.render())
     if args.json:
         data = result.to_dict()
         if spec is not None:

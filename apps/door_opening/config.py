@@ -6,8 +6,12 @@ everything else is derived at run time from the perceived handle and door.
 
 from __future__ import annotations
 
+import json
 import math
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass, field, fields
+from typing import Any
+
+from romeo_sdk.errors import RomeoError
 
 DEG = math.pi / 180
 
@@ -82,3 +86,58 @@ class DoorAppConfig:
     close_pregrasp_back: float = 0.04  # m; the open door's handle is close to the body
     # safety of the whole episode
     move_timeout_s: float = 5.0
+    # the handle localizer's parameters that differ from LocalizerConfig's defaults
+    perception: dict[str, Any] = field(default_factory=dict)
+
+    def to_json(self) -> str:
+        return json.dumps(asdict(self))
+
+    @classmethod
+    def from_json(cls, text: str) -> DoorAppConfig:
+        """The configuration a recording keeps (JSON lists back to the tuples the fields hold)."""
+        try:
+            data = json.loads(text)
+        except ValueError as e:
+            raise RomeoError(f"the recorded door-app configuration is not JSON ({e})") from None
+        return cls().with_overrides(data)
+
+    def with_overrides(self, values: dict[str, Any]) -> DoorAppConfig:
+        """A copy with ``values`` set; ``perception.NAME`` sets a localizer parameter.
+
+        Unknown names are refused, so a typo never silently runs the defaults.
+        """
+        from romeo_sdk.perception import LocalizerConfig
+
+        known = {f.name: f for f in fields(self)}
+        out = DoorAppConfig(**asdict(self))
+        perception = dict(out.perception)
+        loc_fields = {f.name for f in fields(LocalizerConfig)}
+        for key, v in values.items():
+            if key == "perception" and isinstance(v, dict):
+                items = v.items()
+            elif key.startswith("perception."):
+                items = [(key.split(".", 1)[1], v)]
+            elif key in known:
+                setattr(out, key, _like(getattr(out, key), v, key))
+                continue
+            else:
+                raise RomeoError(f"the door app has no parameter '{key}'; it has {', '.join(known)}")
+            for name, value in items:
+                if name not in loc_fields:
+                    raise RomeoError(f"the localizer has no parameter '{name}'; it has {', '.join(sorted(loc_fields))}")
+                perception[name] = value
+        out.perception = perception
+        return out
+
+
+def _like(default: Any, value: Any, key: str) -> Any:
+    """``value`` in the type of the field's default (a JSON list becomes the field's tuple)."""
+    if isinstance(default, tuple):
+        return tuple(value)
+    if isinstance(default, bool) or default is None or isinstance(default, str):
+        return value
+    if isinstance(default, (int, float)):
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise RomeoError(f"the door app's '{key}' is a number, not {value!r}")
+        return float(value) if isinstance(default, float) else int(value)
+    return value

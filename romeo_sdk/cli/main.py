@@ -184,7 +184,8 @@ def build_parser() -> argparse.ArgumentParser:
     br.add_argument("--seed", type=int, default=0)
     br.add_argument("--seconds", type=float, default=10.0, help="simulated seconds per run")
     br.add_argument("--camera-hz", type=float, default=15.0)
-    br.add_argument("--repeats", type=int, default=3, help="off/on pairs, alternated")
+    br.add_argument("--repeats", type=int, default=3, help="off/on pairs, alternated (and replays timed)")
+    br.add_argument("--door-seed", type=int, default=109, help="the door episode recorded and replayed")
     br.add_argument("--json", help="write the figures here")
     br.set_defaults(fn=cmd_bench_record)
 
@@ -192,6 +193,12 @@ def build_parser() -> argparse.ArgumentParser:
     ip.add_argument("file")
     ip.add_argument("--json", help="also write the summary here")
     ip.set_defaults(fn=cmd_inspect)
+
+    rp = sub.add_parser("replay", help="re-run the recorded app on its recording; --check exits 1 where it departs")
+    from romeo_sdk.cli.replay import add_arguments as replay_arguments
+
+    replay_arguments(rp)
+    rp.set_defaults(fn=cmd_replay)
 
     ep = sub.add_parser("eval", help="evaluations against simulator ground truth (print a table, write JSON + PNG)")
     esub = ep.add_subparsers(dest="eval", required=True)
@@ -239,6 +246,12 @@ def cmd_inspect(args: argparse.Namespace) -> int:
 
         write_figures(args.json, summary.to_dict())
     return 0
+
+
+def cmd_replay(args: argparse.Namespace) -> int:
+    from romeo_sdk.cli.replay import run
+
+    return run(args)
 
 
 def cmd_bench_record(args: argparse.Namespace) -> int:

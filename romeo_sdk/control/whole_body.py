@@ -73,7 +73,7 @@ class WholeBodyController:
         self.dt = dt or profile.control.tick
         os.environ.setdefault(_PLACO_LOCK_ENV, str(model.package_dir))  # placo finds package:// meshes here
         with quiet_stdout(stderr=True):  # placo lists the link pairs touching in the neutral pose
-            self.robot = placo.RobotWrapper(str(model.urdf_path))
+            self.robot = placo.RobotWrapper(str(model.urdf_path), 0, self._urdf_for_control(model))
         self.joint_names = (*self.arm.joints, *self.arm.whole_body_joints)
         self.head_joints = next(iter(profile.heads.values())).joints[:2] if profile.heads else ()
         c = profile.control
@@ -92,6 +92,25 @@ class WholeBodyController:
         self._build()
 
     # ------------------------------------------------------------ set-up
+    def _urdf_for_control(self, model) -> str:
+        """The URDF without the meshes the controller never looks at.
+
+        Loading ROMEO's 88 Collada meshes takes 0.8 s, most of a replay's start-up;
+        the QP needs only the self-collision links' collision meshes (14 of them).
+        """
+        import xml.etree.ElementTree as ET
+
+        wb = self.profile.whole_body
+        keep = set(wb.self_collision_links) | set(wb.self_collision_against) if self.config.self_collision else set()
+        root = ET.parse(model.urdf_path).getroot()
+        for link in root.findall("link"):
+            for v in link.findall("visual"):
+                link.remove(v)
+            if link.get("name") not in keep:
+                for c in link.findall("collision"):
+                    link.remove(c)
+        return ET.tostring(root, encoding="unicode")
+
     def _setup_collisions(self) -> list[tuple[str, str]]:
         import pinocchio as pin
 
@@ -287,9 +306,9 @@ class WholeBodyController:
         T_tip = self.T_base_tip()
         pe, oe = pose_error(T_tip, T_goal)
         # the distance and CoM checks cost as much as the solve: only look for what blocked the
-        # hand when this tick's step fell short
+        # hand when this tick's step fell short by more than a millimetre (or half a degree)
         sp, so = pose_error(T_tip, T_step)
-        short = sp > 1e-4 or so > 1e-3
+        short = sp > 1e-3 or so > 1e-2
         res = ControlResult(True, names, v, head, pe, oe, self._active(q1, v, geometric=short), solve_s=dt_solve)
         # leave the model where it was measured; the next tick re-seats it anyway
         self.set_state(dict(zip(names, q_meas, strict=True)), h0)
@@ -319,11 +338,8 @@ class WholeBodyController:
 
 def _inside_distance(poly: np.ndarray, p: np.ndarray) -> float:
     """Distance from p to the boundary of a convex polygon, either winding (negative outside)."""
-    area = np.sum(poly[:, 0] * np.roll(poly[:, 1], -1) - np.roll(poly[:, 0], -1) * poly[:, 1])
-    sign = 1.0 if area > 0 else -1.0
-    d = np.inf
-    for a, b in zip(poly, np.roll(poly, -1, axis=0), strict=True):
-        e = b - a
-        nrm = sign * np.array([-e[1], e[0]]) / np.linalg.norm(e)  # inward
-        d = min(d, float((p - a) @ nrm))
-    return d
+    nxt = np.roll(poly, -1, axis=0)
+    area = np.sum(poly[:, 0] * nxt[:, 1] - nxt[:, 0] * poly[:, 1])
+    e = nxt - poly
+    inward = np.sign(area or 1.0) * np.stack([-e[:, 1], e[:, 0]], axis=1) / np.linalg.norm(e, axis=1)[:, None]
+    return float(np.min(np.sum((p - poly) * inward, axis=1)))

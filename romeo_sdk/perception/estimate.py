@@ -74,10 +74,12 @@ class HandleEstimate:
     def ok(self) -> bool:
         return self.status is Status.OK
 
-    def summary(self) -> str:
+    def summary(self, timing: bool = True) -> str:
+        """One line for people; ``timing=False`` leaves out the wall-clock cost, which no re-run repeats."""
         if not self.ok or self.T_camera_handle is None:
             return f"{self.status.value}: {self.reason}"
         p = self.T_camera_handle[:3, 3]
         return (f"ok ({self.track.value}) axis at [{p[0]:+.3f} {p[1]:+.3f} {p[2]:+.3f}] m, "
                 f"lever {100 * (self.length or 0):.1f} cm, stand-off {100 * (self.standoff or 0):.1f} cm, "
-                f"hinge {self.hinge_side}, confidence {self.confidence:.2f}, {1000 * self.elapsed_s:.1f} ms")
+                f"hinge {self.hinge_side}, confidence {self.confidence:.2f}"
+                + (f", {1000 * self.elapsed_s:.1f} ms" if timing else ""))

@@ -11,10 +11,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from romeo_sdk.recording.reader import RecordStream
 from romeo_sdk.recording.recorder import RecordingError
-
-MAGIC = b"\x89MCAP0\r\n"
-RECORD_LIMIT = 512 * 1024 * 1024  # a corrupted length field must not make us allocate the moon
 
 
 @dataclass
@@ -46,47 +44,31 @@ class RecordingSummary:
 
 def summarize(path: str | Path) -> RecordingSummary:
     """Summary of an MCAP file, complete or cut short; RecordingError if it is not one."""
-    from mcap.records import Channel, Footer, Message, Metadata, Schema
-    from mcap.stream_reader import StreamReader
+    from mcap.records import Channel, Message, Metadata, Schema
 
-    p = Path(path)
-    if not p.is_file():
-        raise RecordingError(f"recording not found: {p}")
-    size = p.stat().st_size
-    with p.open("rb") as f:
-        if f.read(len(MAGIC)) != MAGIC:
-            raise RecordingError(f"{p} is not an MCAP file (no MCAP magic at its start)")
-        f.seek(0)
-        out = RecordingSummary(str(p), size, complete=False)
-        schemas: dict[int, tuple[str, str]] = {}
-        chans: dict[int, tuple[str, str, str]] = {}
-        counts: dict[int, int] = {}
-        try:
-            for rec in StreamReader(f, validate_crcs=True, record_size_limit=RECORD_LIMIT).records:
-                if isinstance(rec, Schema):
-                    schemas[rec.id] = (rec.name, rec.encoding)
-                elif isinstance(rec, Channel):
-                    chans[rec.id] = (rec.topic, schemas.get(rec.schema_id, ("?", "?"))[0], rec.message_encoding)
-                elif isinstance(rec, Message):
-                    counts[rec.channel_id] = counts.get(rec.channel_id, 0) + 1
-                    t = rec.log_time / 1e9
-                    out.start_s = t if out.start_s is None else min(out.start_s, t)
-                    out.end_s = t if out.end_s is None else max(out.end_s, t)
-                elif isinstance(rec, Metadata):
-                    out.metadata[rec.name] = dict(rec.metadata)
-                elif isinstance(rec, Footer):
-                    out.complete = True
-        except Exception as e:  # truncated or corrupted: keep what was read before
-            pos = f.tell()
-            out.recovered_note = (f"the file ends or breaks near byte {pos} of {size} "
-                                  f"({type(e).__name__}); everything before it was recovered")
-        for cid, (topic, schema, enc) in chans.items():
-            out.channels[topic] = {"schema": schema, "encoding": enc, "messages": counts.get(cid, 0)}
-        out.messages = sum(counts.values())
-    if not out.complete and not out.recovered_note:
-        out.recovered_note = "the file has no footer (the run did not finish); everything in it was recovered"
+    stream = RecordStream(path)
+    out = RecordingSummary(str(stream.path), stream.size, complete=False)
+    schemas: dict[int, tuple[str, str]] = {}
+    chans: dict[int, tuple[str, str, str]] = {}
+    counts: dict[int, int] = {}
+    for rec in stream:
+        if isinstance(rec, Schema):
+            schemas[rec.id] = (rec.name, rec.encoding)
+        elif isinstance(rec, Channel):
+            chans[rec.id] = (rec.topic, schemas.get(rec.schema_id, ("?", "?"))[0], rec.message_encoding)
+        elif isinstance(rec, Message):
+            counts[rec.channel_id] = counts.get(rec.channel_id, 0) + 1
+            t = rec.log_time / 1e9
+            out.start_s = t if out.start_s is None else min(out.start_s, t)
+            out.end_s = t if out.end_s is None else max(out.end_s, t)
+        elif isinstance(rec, Metadata):
+            out.metadata[rec.name] = dict(rec.metadata)
+    out.complete, out.recovered_note = stream.complete, stream.note
+    for cid, (topic, schema, enc) in chans.items():
+        out.channels[topic] = {"schema": schema, "encoding": enc, "messages": counts.get(cid, 0)}
+    out.messages = sum(counts.values())
     if not out.channels and not out.complete:
-        raise RecordingError(f"{p}: nothing readable ({out.recovered_note})")
+        raise RecordingError(f"{stream.path}: nothing readable ({out.recovered_note})")
     return out
 
 

@@ -22,7 +22,26 @@ from romeo_sdk.errors import RomeoError
 
 CHUNK_BYTES = 4 * 1024 * 1024  # ~0.2 s of VGA RGB-D at 15 Hz: the loss bound after a crash
 CHUNK_SECONDS = 1.0  # and at least this often, in log time
-QUEUE_SIZE = 256
+# Messages waiting for the writer. Camera frames are bounded on their own (each holds ~2 MB at VGA), so
+# the small messages of a busy control loop are never dropped while the writer compresses a frame.
+QUEUE_SIZE = 8192
+QUEUED_FRAMES = 24
+
+# JSON schemas of the two romeo channels Foxglove's well-known schemas have no place for
+JSON_SCHEMAS: dict[str, dict] = {
+    "romeo.FrameInfo": {
+        "type": "object", "title": "romeo.FrameInfo",
+        "description": "Per-frame data a replay needs exactly: the optical pose as a row-major 4x4, "
+                       "the intrinsics with the valid depth range, the frame id and resolution name.",
+        "properties": {"stamp": {"type": "number"}, "frame_id": {"type": "integer"},
+                       "resolution": {"type": "string"}, "intrinsics": {"type": "object"},
+                       "T_base_camera": {"type": "array", "items": {"type": "number"}}}},
+    "romeo.HandState": {
+        "type": "object", "title": "romeo.HandState",
+        "description": "Measured hand aperture (0 closed, 1 open) and whether it holds an object.",
+        "properties": {"stamp": {"type": "number"}, "joint": {"type": "string"},
+                       "aperture": {"type": "number"}, "holding": {"type": "boolean"}}},
+}
 
 
 class RecordingError(RomeoError, OSError):
@@ -49,8 +68,10 @@ class Recorder:
     """``log_*`` from any thread; ``close()`` at the end (or use it as a context manager)."""
 
     def __init__(self, path: str | Path, metadata: dict[str, Any] | None = None,
-                 chunk_bytes: int = CHUNK_BYTES, queue_size: int = QUEUE_SIZE, depth_encoding: str = "32FC1") -> None:
-        from mcap_protobuf.writer import Writer
+                 chunk_bytes: int = CHUNK_BYTES, queue_size: int = QUEUE_SIZE, depth_encoding: str = "32FC1",
+                 queued_frames: int = QUEUED_FRAMES) -> None:
+        from mcap.writer import CompressionType
+        from mcap.writer import Writer as McapWriter
 
         self.path = Path(path)
         try:
@@ -58,7 +79,10 @@ class Recorder:
             self._f = self.path.open("wb")
         except OSError as e:
             raise RecordingError(f"cannot write the recording {self.path}: {e.strerror}") from None
-        self._writer = Writer(self._f, chunk_size=chunk_bytes)
+        self._writer = McapWriter(self._f, chunk_size=chunk_bytes, compression=CompressionType.ZSTD,
+                                  enable_crcs=True)
+        self._writer.start(profile="", library="romeo_sdk")
+        self._channels: dict[str, int] = {}
         meta = {k: (v if isinstance(v, str) else json.dumps(v, default=str)) for k, v in (metadata or {}).items()}
         self._writer.add_metadata("romeo", meta)  # first, so a file cut short still says what it is
         if depth_encoding not in ("16UC1", "32FC1"):
@@ -66,21 +90,33 @@ class Recorder:
         self.depth_encoding = depth_encoding
         self.stats = RecorderStats()
         self._q: queue.Queue = queue.Queue(maxsize=queue_size)
+        self.queued_frames = queued_frames
+        self._frames_queued = 0
+        self._lock = threading.Lock()
         self._closed = False
         self._thread = threading.Thread(target=self._run, name="romeo-recorder", daemon=True)
         self._thread.start()
 
     # ---------------------------------------------------------------- enqueue
-    def _put(self, kind: str, *payload) -> None:
+    def _put(self, kind: str, *payload) -> bool:
         if self._closed:
-            return
+            return False
         try:
             self._q.put_nowait((kind, payload))
+            return True
         except queue.Full:
             self.stats.dropped += 1
+            return False
 
-    def log_rgbd(self, frame, camera: str = "camera") -> None:
-        self._put("rgbd", frame, camera)
+    def log_rgbd(self, frame, camera: str = "camera", resolution: str = "") -> None:
+        with self._lock:
+            if self._frames_queued >= self.queued_frames:
+                self.stats.dropped += 1
+                return
+            self._frames_queued += 1
+        if not self._put("rgbd", frame, camera, resolution):
+            with self._lock:
+                self._frames_queued -= 1
 
     def log_joints(self, state, topic: str = "/joint_states") -> None:
         self._put("joints", tuple(state.names), np.asarray(state.position, float).copy(),
@@ -95,6 +131,18 @@ class Recorder:
     def log_event(self, text: str, stamp: float, level: str = "INFO", name: str = "romeo") -> None:
         self._put("log", text, float(stamp), level, name)
 
+    def log_handle_marker(self, T_base_handle: np.ndarray, length: float, stamp: float) -> None:
+        """A scene marker for a handle estimate: an arrow from the axis along the lever."""
+        self._put("marker", np.asarray(T_base_handle, float).copy(), float(length), float(stamp))
+
+    def log_hand(self, joint: str, aperture: float, holding: bool, stamp: float) -> None:
+        self._put("hand", joint, float(aperture), bool(holding), float(stamp))
+
+    def add_metadata(self, name: str, data: dict[str, Any]) -> None:
+        """A metadata record (strings; other values as JSON), e.g. the app and its configuration."""
+        self._put("meta", name, {k: (v if isinstance(v, str) else json.dumps(v, default=str))
+                                 for k, v in data.items()})
+
     # ----------------------------------------------------------------- write
     def _run(self) -> None:
         chunk_start = None
@@ -103,10 +151,15 @@ class Recorder:
             if item is None:
                 return
             kind, payload = item
+            if kind == "rgbd":
+                with self._lock:
+                    self._frames_queued -= 1
             try:
+                if kind == "meta":
+                    self._writer.add_metadata(*payload)
+                    continue
                 for topic, msg, t in getattr(self, f"_encode_{kind}")(*payload):
-                    self._writer.write_message(topic=topic, message=msg, log_time=round(t * 1e9),
-                                               publish_time=round(t * 1e9))
+                    self._write(topic, msg, t)
                     self.stats.written += 1
                     self.stats.per_topic[topic] = self.stats.per_topic.get(topic, 0) + 1
                     chunk_start = t if chunk_start is None else chunk_start
@@ -119,16 +172,32 @@ class Recorder:
     def _cut_chunk(self) -> None:
         """Close the open chunk and hand it to the OS, so a SIGKILL loses at most about a second.
 
-        The size bound alone would hold a joint-state-only run's chunk for minutes. mcap's
-        writer closes chunks by size only; its (name-mangled) finaliser is used when present.
+        The size bound alone would hold a joint-state-only run's chunk for minutes.
         """
-        inner = getattr(self._writer, "_writer", None)
-        cut = getattr(inner, "_Writer__finalize_chunk", None)
-        if cut is not None:
-            cut()
-        self._f.flush()
+        self._writer.flush()
 
-    def _encode_rgbd(self, frame, camera: str):
+    def _write(self, topic: str, msg, t: float) -> None:
+        """Protobuf messages on Foxglove schemas; dicts as JSON on the romeo schemas (exact floats:
+        Python's JSON writes a float's shortest repr, which reads back bit for bit)."""
+        ns = round(t * 1e9)
+        if isinstance(msg, tuple):  # (schema name, dict)
+            schema, body = msg
+            cid = self._channels.get(topic)
+            if cid is None:
+                sid = self._writer.register_schema(schema, "jsonschema", json.dumps(JSON_SCHEMAS[schema]).encode())
+                cid = self._channels[topic] = self._writer.register_channel(topic, "json", sid)
+            data = json.dumps(body, separators=(",", ":")).encode()
+        else:
+            cid = self._channels.get(topic)
+            if cid is None:
+                from mcap_protobuf.schema import register_schema
+
+                sid = register_schema(self._writer, type(msg))
+                cid = self._channels[topic] = self._writer.register_channel(topic, "protobuf", sid)
+            data = msg.SerializeToString()
+        self._writer.add_message(channel_id=cid, log_time=ns, data=data, publish_time=ns)
+
+    def _encode_rgbd(self, frame, camera: str, resolution: str):
         from foxglove_schemas_protobuf.CameraCalibration_pb2 import CameraCalibration
         from foxglove_schemas_protobuf.RawImage_pb2 import RawImage
 
@@ -150,6 +219,12 @@ class Recorder:
         yield f"/{camera}/rgb", rgb, t
         yield f"/{camera}/depth", depth, t
         yield f"/{camera}/calibration", cal, t
+        # what a replay needs bit for bit and Foxglove's schemas cannot carry (exact pose, ranges, id)
+        yield f"/{camera}/frame_info", ("romeo.FrameInfo", {
+            "stamp": float(t), "frame_id": int(frame.frame_id), "resolution": resolution,
+            "intrinsics": {"width": int(k.width), "height": int(k.height), "fx": k.fx, "fy": k.fy, "cx": k.cx,
+                           "cy": k.cy, "min_range": k.min_range, "max_range": k.max_range},
+            "T_base_camera": np.asarray(frame.T_base_camera, float).reshape(-1).tolist()}), t
         yield from self._encode_tf("base_link", fid, frame.T_base_camera, t)
 
     def _encode_joints(self, names, q, v, t, topic):
@@ -181,6 +256,34 @@ class Recorder:
                              translation=Vector3(x=T[0, 3], y=T[1, 3], z=T[2, 3]),
                              rotation=Quaternion(x=q[0], y=q[1], z=q[2], w=q[3]))
         yield "/tf", msg, t
+
+    def _encode_marker(self, T, length, t):
+        from foxglove_schemas_protobuf.ArrowPrimitive_pb2 import ArrowPrimitive
+        from foxglove_schemas_protobuf.Color_pb2 import Color
+        from foxglove_schemas_protobuf.Pose_pb2 import Pose
+        from foxglove_schemas_protobuf.Quaternion_pb2 import Quaternion
+        from foxglove_schemas_protobuf.SceneEntity_pb2 import SceneEntity
+        from foxglove_schemas_protobuf.SceneUpdate_pb2 import SceneUpdate
+        from foxglove_schemas_protobuf.SpherePrimitive_pb2 import SpherePrimitive
+        from foxglove_schemas_protobuf.Vector3_pb2 import Vector3
+
+        from romeo_sdk.geometry import R_to_quat
+
+        q = R_to_quat(T[:3, :3])
+        pose = Pose(position=Vector3(x=T[0, 3], y=T[1, 3], z=T[2, 3]),
+                    orientation=Quaternion(x=q[0], y=q[1], z=q[2], w=q[3]))
+        orange = Color(r=1.0, g=0.55, b=0.0, a=0.9)
+        entity = SceneEntity(timestamp=_stamp(t), frame_id="base_link", id="handle_estimate",
+                             arrows=[ArrowPrimitive(pose=pose, shaft_length=max(0.01, 0.8 * length),
+                                                    shaft_diameter=0.012, head_length=max(0.005, 0.2 * length),
+                                                    head_diameter=0.025, color=orange)],
+                             spheres=[SpherePrimitive(pose=pose, size=Vector3(x=0.02, y=0.02, z=0.02),
+                                                      color=orange)])
+        yield "/markers", SceneUpdate(entities=[entity]), t
+
+    def _encode_hand(self, joint, aperture, holding, t):
+        yield "/hands", ("romeo.HandState", {"stamp": t, "joint": joint, "aperture": aperture,
+                                             "holding": holding}), t
 
     def _encode_log(self, text, t, level, name):
         from foxglove_schemas_protobuf.Log_pb2 import Log

@@ -15,15 +15,21 @@ from romeo_sdk.recording.recorder import Recorder
 
 
 class RecordingHardware(Hardware):
-    def __init__(self, inner: Hardware, recorder: Recorder) -> None:
+    def __init__(self, inner: Hardware, recorder: Recorder, frames: Sequence[str] = ()) -> None:
         self.inner = inner
         self.recorder = recorder
+        self.frames = tuple(frames)  # model frames (the hands) recorded with every camera frame
         self._last_joint_stamp: dict[tuple[str, ...], float] = {}
         self._last_frame: dict[str, int] = {}
+        self._last_hand: dict[str, tuple[float, float, bool]] = {}
 
     @property
     def clock(self):  # type: ignore[override]
         return self.inner.clock
+
+    @property
+    def clock_step(self) -> float | None:  # type: ignore[override]
+        return self.inner.clock_step
 
     def __getattr__(self, name: str):  # backend-specific extras (render_empty_ms, dt, ...)
         return getattr(self.inner, name)
@@ -60,10 +66,23 @@ class RecordingHardware(Hardware):
         self.recorder.log_command("hand", [joint], [fraction], self.inner.clock.now(), kind="position")
 
     def read_hand(self, joint: str) -> float:
-        return self.inner.read_hand(joint)
+        a = self.inner.read_hand(joint)
+        self._log_hand(joint, a, None)
+        return a
 
     def hand_holding(self, joint: str) -> bool:
-        return self.inner.hand_holding(joint)
+        h = self.inner.hand_holding(joint)
+        self._log_hand(joint, None, h)
+        return h
+
+    def _log_hand(self, joint: str, aperture: float | None, holding: bool | None) -> None:
+        """Both readings, once per instant or change, so a replay can answer either at any time."""
+        t = self.inner.clock.now()
+        a = self.inner.read_hand(joint) if aperture is None else aperture
+        h = self.inner.hand_holding(joint) if holding is None else holding
+        if self._last_hand.get(joint) != (t, a, h):
+            self._last_hand[joint] = (t, a, h)
+            self.recorder.log_hand(joint, a, h, t)
 
     def camera_intrinsics(self, camera: str, resolution: str):
         return self.inner.camera_intrinsics(camera, resolution)
@@ -72,7 +91,9 @@ class RecordingHardware(Hardware):
         frame = self.inner.read_rgbd(camera, resolution)
         if self._last_frame.get(camera) != frame.frame_id:
             self._last_frame[camera] = frame.frame_id
-            self.recorder.log_rgbd(frame, camera)
+            self.recorder.log_rgbd(frame, camera, resolution)
+            for name in self.frames:
+                self.recorder.log_transform("base_link", name, self.inner.T_base_frame(name), frame.stamp)
         return frame
 
     def T_base_frame(self, frame: str) -> np.ndarray:

@@ -151,7 +151,7 @@ class PyBulletHardware(Hardware):
             raise CommandError(f"physics_hz must be a number, got {uri.query['physics_hz']!r}") from None
         if not 50 <= hz <= 2000:
             raise CommandError(f"physics_hz {hz} outside 50-2000")
-        self.dt = 1.0 / hz
+        self.dt = self.clock_step = 1.0 / hz
         self.steps = 0
         self.clock = SimClock(self)
         self.p = None

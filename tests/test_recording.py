@@ -121,6 +121,12 @@ def test_sigkill_mid_recording_loses_at_most_about_a_second(tmp_path):
     assert not s.complete and "recovered" in s.recovered_note
     assert s.end_s >= 4.0 - 1.1  # 4 s were simulated before the kill
     assert s.channels["/joint_states"]["messages"] > 250
+    # the replay backend reads it too, says what it recovered, and replays up to there
+    with open_robot(f"replay:{path}") as r:
+        q0 = r.right_arm.positions()
+        r.clock.sleep(1.0)
+        assert not np.array_equal(r.right_arm.positions(), q0)  # the recorded arm moves
+    assert "recovered" in r.hardware.replay_report().note
 
 
 def _fuzz_one(data: bytes, path) -> str:

@@ -13,6 +13,7 @@ which suits episodes whose app reads the camera when it needs to.
 
 from __future__ import annotations
 
+import bisect
 import json
 from collections.abc import Iterator
 from dataclasses import dataclass, field
@@ -62,27 +63,28 @@ class RecordStream:
             self.note = "the file has no footer (the run did not finish); everything in it was recovered"
 
 
-@dataclass
 class Series:
-    """Samples of one quantity at increasing log times (ns)."""
+    """Samples of one quantity at increasing log times (ns); ``at`` is a bisection (the replay's hot path)."""
 
-    ns: list[int] = field(default_factory=list)
-    values: list[Any] = field(default_factory=list)
-    _index: np.ndarray | None = None
+    def __init__(self) -> None:
+        self.ns: list[int] = []
+        self.values: list[Any] = []
+        self._sorted = True
 
     def add(self, ns: int, value: Any) -> None:
+        if self.ns and ns < self.ns[-1]:
+            self._sorted = False
         self.ns.append(ns)
         self.values.append(value)
-        self._index = None
 
     def at(self, ns: int) -> tuple[int, Any] | None:
         """The latest sample at or before ``ns``, or ``None`` before the first."""
-        if self._index is None:
-            order = np.argsort(np.asarray(self.ns, np.int64), kind="stable")
+        if not self._sorted:
+            order = sorted(range(len(self.ns)), key=self.ns.__getitem__)
             self.ns = [self.ns[i] for i in order]
             self.values = [self.values[i] for i in order]
-            self._index = np.asarray(self.ns, np.int64)
-        i = int(np.searchsorted(self._index, ns, side="right")) - 1
+            self._sorted = True
+        i = bisect.bisect_right(self.ns, ns) - 1
         return None if i < 0 else (self.ns[i], self.values[i])
 
     def __len__(self) -> int:

@@ -123,6 +123,10 @@ class DoorOpeningApp:
                 result.close_success = False
                 result.close_angle_rad = self.door_angle
             self._abort(e.reason)
+        finally:
+            if self.loop is not None:  # the door's bounds on the body end with the episode
+                self.loop.wbc.clear_bounds()
+            self.ik.bounds.clear()
         result.sim_time_s = self.clock.now() - t_sim0
         result.wall_time_s = time.perf_counter() - t_wall0
         return result
@@ -506,6 +510,8 @@ class DoorOpeningApp:
         angle = self._read_door(meter)
         tugged = not opening
         unturned = not opening
+        if opening:
+            self._bound_body_joints(target + 0.05)
         reach = self._posture_for_arc(target - angle)
         speed0 = loop.wbc.config.max_linear_speed
         loop.wbc.config.max_linear_speed = max(speed0, cfg.pull_speed * self.hinge_radius)
@@ -539,6 +545,7 @@ class DoorOpeningApp:
                 self.arm.stop()
                 angle = self._read_door(meter)
                 self._unturn(angle)
+                self._bound_body_joints(target + 0.05)  # with the hinge distance the swing has shown
                 reach = self._posture_for_arc(target - angle)
                 T_ref = d.swing(-angle, self.hinge_radius) @ loop.sync()  # the unturned hand, door closed
                 best, best_t = None, self.clock.now()
@@ -548,6 +555,10 @@ class DoorOpeningApp:
             done = (max(angle, held) >= target - 0.005) if opening else (angle <= target + 0.01 and held <= 0.01)
             if done:
                 self.arm.stop()
+                # hold on until the door is still: a door let go while it swings coasts on, into the
+                # arm or shut (the stopped hand absorbs its momentum through the grasp)
+                self.clock.sleep(cfg.settle_s)
+                angle = self._read_door(meter)
                 break
             if now - best_t > cfg.pull_stall_s or now - t0 > cfg.pull_timeout_s:
                 self.arm.stop()
@@ -577,6 +588,9 @@ class DoorOpeningApp:
         self.door_angle = angle
         loop.wbc.config.max_linear_speed = speed0
         loop.wbc.set_posture_weight(loop.wbc.config.posture_weight)
+        if opening and angle < cfg.open_enough - 0.02:
+            raise PhaseError(f"the arm can follow the door only to {math.degrees(angle):.1f} deg "
+                             f"(needs {math.degrees(cfg.open_enough):.0f}): the rest of the arc is out of reach")
         return (f"door at {math.degrees(angle):.1f} deg (panel), hand says {math.degrees(held):.1f}, "
                 f"hinge {self.hinge_radius:.2f} m from the handle")
 
@@ -660,8 +674,8 @@ class DoorOpeningApp:
 
     def _phase_retract(self) -> str:
         self._back_off()
-        self.hand.set_aperture(self.cfg.release_aperture)  # clear of the door: open fully for rest
-        self._to_rest()
+        self._to_rest()  # at the pre-shape still: straight fingers would reach further toward the panel
+        self.hand.set_aperture(self.cfg.release_aperture)
         self._tick()
         if self.phase == "retract":
             # the hand is clear: the door must still be where the pull left it
@@ -673,25 +687,88 @@ class DoorOpeningApp:
             return f"arm at rest; door still at {math.degrees(angle):.1f} deg"
         return "arm at rest"
 
-    def _panel_hits(self, q: dict[str, float]) -> bool:
-        """Would the arm at ``q`` touch the open panel (as perceived: hinge, angle, face)? Kinematic check."""
-        d, ang = self.door, self.door_angle or 0.0
+    def _panel_gaps(self, q: dict[str, float], links: tuple[str, ...] | None = None,
+                    angle: float | None = None) -> np.ndarray:
+        """How far in front of the open panel (as perceived: hinge, angle, face) the robot at ``q`` is.
+
+        One distance per item: each link's convex hull (the one the QP uses
+        against self-collision; the link frame where there is none) and, by
+        default, the arm's links then the hand frame and its pre-shaped fingers
+        (they reach several centimetres past it). Items beside the panel get +inf.
+        ``angle`` defaults to the door's.
+        """
+        d = self.door
+        ang = (self.door_angle or 0.0) if angle is None else angle
         S = d.swing(ang, self.hinge_radius)
         n, o = S[:3, :3] @ d.normal, S[:3, :3] @ d.axis_point + S[:3, 3]
         hinge = d.hinge_point(self.hinge_radius)
         u = S[:3, :3] @ -d.toward_hinge  # along the panel, hinge -> free edge
-        self.ik.set(q)
-        # the hand and the arm links the profile checks for self-collision
-        for frame in (self._loop().wbc.arm.tip_frame, *self.robot.profile.whole_body.self_collision_links):
-            p = self.ik.T_base(frame)[:3, 3]
-            along = (p - hinge) @ u
-            if -0.05 < along < self.hinge_radius + 0.15 and (p - o) @ n < self.cfg.panel_margin:
-                return True
-        return False
+        wbc = self._loop().wbc
+        self.ik.set({**self._body_posture(), **q})
+
+        def gap(P: np.ndarray) -> float:
+            along = (P - hinge) @ u
+            g = np.where((along > -0.05) & (along < self.hinge_radius + 0.15), (P - o) @ n, np.inf)
+            return float(np.min(g)) if len(g) else math.inf
+
+        out = []
+        for link in (self.robot.profile.whole_body.self_collision_links if links is None else links):
+            T = self.ik.T_base(link)
+            hull = wbc.hull_points(link)
+            out.append(gap(hull @ T[:3, :3].T + T[:3, 3] if len(hull) else T[None, :3, 3]))
+        if links is None:
+            T_tip = self.ik.T_base(wbc.arm.tip_frame)
+            fingers = np.asarray(self.grip_spec.preshape_points, float).reshape(-1, 3)
+            out += [gap(P[None]) for P in (T_tip[:3, 3], *(fingers @ T_tip[:3, :3].T + T_tip[:3, 3]))]
+        return np.array(out)
+
+    def _body_posture(self) -> dict[str, float]:
+        """The joints the app never moves (the other arm), where the profile's rest posture holds them."""
+        rest = self.robot.profile.postures.get("rest", {})
+        return {j: v for j, v in rest.items() if j not in self.arm.joint_names}
+
+    def _bound_body_joints(self, angle: float) -> str:
+        """Bound the whole-body joints so the body stays clear of the panel swung to ``angle``.
+
+        A trunk turn that helps the hand along the arc swings the rest of the
+        body (the other arm) forward; where that would meet the opening panel,
+        the turn is bounded, in the QP and in the IK alike.
+        """
+        loop = self._loop()
+        body = tuple(self.robot.profile.whole_body.self_collision_against)
+        st = self.arm.state()
+        q = dict(zip(st.names, st.position, strict=True))
+        notes = []
+        for j in loop.wbc.arm.whole_body_joints:
+            i = loop.wbc.joint_names.index(j)
+            lo, hi = loop.wbc._limits0[0][i], loop.wbc._limits0[1][i]
+            t0 = min(hi, max(lo, q[j]))
+
+            def gap(t: float, j: str = j) -> float:
+                return float(np.min(self._panel_gaps({**q, j: t}, body, angle)))
+
+            floor = min(self.cfg.body_panel_margin, gap(t0))
+            a = b = t0
+            while a - 0.05 >= lo and gap(a - 0.05) >= floor:
+                a -= 0.05
+            while b + 0.05 <= hi and gap(b + 0.05) >= floor:
+                b += 0.05
+            if a > lo or b < hi:
+                loop.wbc.bound_joint(j, a, b)
+                self.ik.bounds[j] = (a, b)
+                notes.append(f"{j} kept within [{a:+.2f}, {b:+.2f}] rad")
+        return ", ".join(notes)
 
     def _path_clear(self, q0: dict[str, float], q1: dict[str, float], samples: int = 12) -> bool:
-        return not any(self._panel_hits({n: q0[n] + (q1[n] - q0[n]) * k / samples for n in q0})
-                       for k in range(samples + 1))
+        """No checked point comes nearer the panel than the margin, or, if it starts nearer, nearer than it starts."""
+        g0 = self._panel_gaps(q0)
+        # the arm links keep the full margin; the hand and fingers, which rest close beside a door
+        # opened toward the body, the smaller one
+        margin = np.full(len(g0), self.cfg.finger_panel_margin)
+        margin[: len(self.robot.profile.whole_body.self_collision_links)] = self.cfg.panel_margin
+        floor = np.minimum(margin, g0 - 0.005)
+        return all(np.all(self._panel_gaps({n: q0[n] + (q1[n] - q0[n]) * k / samples for n in q0}) >= floor)
+                   for k in range(1, samples + 1))
 
     def _to_rest(self) -> None:
         """Back to rest without sweeping through the open panel.

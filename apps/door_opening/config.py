@@ -70,6 +70,7 @@ class DoorAppConfig:
     pull_timeout_s: float = 8.0
     arc_posture_weight: float = 1e-2  # how hard the planned end-of-arc configuration draws the QP
     pull_stall_s: float = 1.0  # no door progress for this long ends the pull
+    settle_s: float = 0.4  # the door held still this long before it is let go
     meter_period_s: float = 0.25  # door plane measured this often while pulling
     # 9-10. release and retract
     release_aperture: float = 1.0  # once the hand is off the door (it lets go at the pre-shape)
@@ -78,7 +79,9 @@ class DoorAppConfig:
     retract_up: float = 0.03
     rest_tolerance: float = 0.03  # rad per joint
     rest_approach_height: float = 0.10  # m above the rest hand the Cartesian retract ends
-    panel_margin: float = 0.04  # m the arm keeps in front of the open panel on its way to rest
+    panel_margin: float = 0.02  # m the arm's hulls keep in front of the open panel on its way to rest
+    body_panel_margin: float = 0.03  # m the body's hulls keep from the panel at the end of the swing
+    finger_panel_margin: float = 0.015  # m for the hand and its fingers (about the panel's perceived error)
 
     rest_timeout_s: float = 5.0
     # 11. close

@@ -24,6 +24,7 @@ class KinematicIK:
         self.data = self.model.createData()
         self.q = pin.neutral(self.model)
         self.margin = margin  # rad kept clear of every position limit
+        self.bounds: dict[str, tuple[float, float]] = {}  # narrower ranges a task asks for (rad)
 
     def _idx(self, names) -> list[int]:
         return [self.model.joints[self.model.getJointId(n)].idx_q for n in names]
@@ -54,6 +55,10 @@ class KinematicIK:
         idx = self._idx(joints)
         lo = self.model.lowerPositionLimit[idx] + self.margin
         hi = self.model.upperPositionLimit[idx] - self.margin
+        for k, n in enumerate(joints):
+            if n in self.bounds:
+                lo[k], hi[k] = max(lo[k], self.bounds[n][0]), min(hi[k], self.bounds[n][1])
+                hi[k] = max(hi[k], lo[k])
         W = np.diag([1, 1, 1, rot_weight, rot_weight, rot_weight])
         for _ in range(iterations):
             T = self.T_base(frame)

@@ -80,6 +80,7 @@ class WholeBodyController:
         lo, hi, vel = model.limits(self.joint_names + tuple(self.head_joints))
         self.lower = lo + c.position_margin
         self.upper = hi - c.position_margin
+        self._limits0 = (self.lower.copy(), self.upper.copy())
         self.vmax = vel * c.velocity_scale
         for i, n in enumerate(self.joint_names + tuple(self.head_joints)):
             self.robot.set_joint_limits(n, self.lower[i], self.upper[i])
@@ -227,6 +228,45 @@ class WholeBodyController:
         if not (math.isfinite(weight) and weight >= 0):
             raise ControlError(f"posture weight must be a finite number >= 0, got {weight}")
         self.posture.configure("posture", "soft", float(weight))
+
+    def hull_points(self, link: str) -> np.ndarray:
+        """Vertices (N x 3, in the link's own frame) of the convex hull the QP keeps ``link`` out of
+        collision with; empty for a link without one. For callers checking the body against the world."""
+        cache = self.__dict__.setdefault("_hulls", {})
+        if link not in cache:
+            model, pts = self.robot.model, []
+            for g in self.robot.collision_model.geometryObjects:
+                if g.name.rsplit("_", 1)[0] != link or not hasattr(g.geometry, "points"):
+                    continue
+                T_link_geom = model.frames[g.parentFrame].placement.inverse() * g.placement
+                v = np.asarray(g.geometry.points(), float)
+                pts.append(v @ T_link_geom.rotation.T + T_link_geom.translation)
+            cache[link] = np.vstack(pts) if pts else np.zeros((0, 3))
+        return cache[link]
+
+    def bound_joint(self, name: str, lower: float, upper: float) -> None:
+        """Narrow one joint's range for what comes next (never wider than its margined limits).
+
+        A task that knows more than the URDF does (a trunk turn that would swing
+        the other arm into an open door) says so here; ``clear_bounds`` undoes it.
+        """
+        names = self.joint_names + tuple(self.head_joints)
+        if name not in names:
+            raise ControlError(f"'{name}' is not a joint this controller moves ({', '.join(names)})")
+        if not (math.isfinite(lower) and math.isfinite(upper) and lower <= upper):
+            raise ControlError(f"bounds of {name} must be finite with lower <= upper, got {lower}, {upper}")
+        i = names.index(name)
+        lo0, hi0 = self._limits0
+        self.lower[i], self.upper[i] = max(lo0[i], lower), min(hi0[i], upper)
+        if self.lower[i] > self.upper[i]:
+            self.lower[i] = self.upper[i] = min(max(lower, lo0[i]), hi0[i])
+        self.robot.set_joint_limits(name, self.lower[i], self.upper[i])
+
+    def clear_bounds(self) -> None:
+        names = self.joint_names + tuple(self.head_joints)
+        self.lower, self.upper = self._limits0[0].copy(), self._limits0[1].copy()
+        for i, n in enumerate(names):
+            self.robot.set_joint_limits(n, self.lower[i], self.upper[i])
 
     def reset_posture(self, q: dict[str, float] | None = None) -> None:
         """Regularise toward ``q`` (default: the current configuration) from now on."""

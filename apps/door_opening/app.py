@@ -236,14 +236,28 @@ class DoorOpeningApp:
                              f"({worst} {math.degrees(err[worst]):+.1f} deg short)")
         self._tick()
 
-    def _follow(self, goal: Callable[[float], np.ndarray], duration: float, check: Callable[[], None]
-                ) -> None:
-        """Track a moving hand goal (one tick ahead) for ``duration`` s, checking every tick."""
+    def _follow(self, goal: Callable[[float], np.ndarray], duration: float, check: Callable[[], None],
+                max_lag: float | None = None) -> None:
+        """Track a moving hand goal (one tick ahead) for ``duration`` s of path time, checking every tick.
+
+        The path's clock runs only while the hand keeps up: a hand that falls
+        behind (a joint at its speed limit, a lever that resists) is waited
+        for, never chased at full speed, and one that falls ``max_lag`` m behind
+        stops the move.
+        """
         loop = self._loop()
-        t0 = self.clock.now()
-        while (t := self.clock.now() - t0) < duration:
-            loop.sync()
-            res = loop.wbc.step_pose(goal(min(duration, t + loop.dt)), limit_speed=False)
+        max_lag = self.cfg.follow_max_lag if max_lag is None else max_lag
+        s, t_end = 0.0, self.clock.now() + 3.0 * duration  # path time; a bound on the wait
+        while s < duration:
+            T_now = loop.sync()
+            lag = float(np.linalg.norm(goal(s)[:3, 3] - T_now[:3, 3]))
+            if lag > max_lag or self.clock.now() > t_end:
+                self.arm.stop()
+                raise PhaseError(f"the hand fell {1000 * lag:.0f} mm behind its path at {s:.1f} of "
+                                 f"{duration:.1f} s", retry=True)
+            if lag < self.cfg.follow_keep_up:
+                s = min(duration, s + loop.dt)
+            res = loop.wbc.step_pose(goal(s), limit_speed=False)
             if not res.ok:
                 self.arm.stop()
                 raise PhaseError(f"the QP refused the move: {res.reason}")

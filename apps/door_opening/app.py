@@ -237,25 +237,25 @@ class DoorOpeningApp:
         self._tick()
 
     def _follow(self, goal: Callable[[float], np.ndarray], duration: float, check: Callable[[], None],
-                max_lag: float | None = None) -> None:
+                patient: bool = False) -> None:
         """Track a moving hand goal (one tick ahead) for ``duration`` s of path time, checking every tick.
 
-        The path's clock runs only while the hand keeps up: a hand that falls
-        behind (a joint at its speed limit, a lever that resists) is waited
-        for, never chased at full speed, and one that falls ``max_lag`` m behind
-        stops the move.
+        ``patient``: the path's clock runs only while the hand keeps up, so a
+        hand that falls behind (a joint at its speed limit, a lever that
+        resists) is waited for, never chased at full speed; one that falls
+        ``follow_max_lag`` behind stops the move. Otherwise (a lever that its
+        own spring returns, the hand only along) the path runs on time.
         """
         loop = self._loop()
-        max_lag = self.cfg.follow_max_lag if max_lag is None else max_lag
         s, t_end = 0.0, self.clock.now() + 3.0 * duration  # path time; a bound on the wait
         while s < duration:
             T_now = loop.sync()
             lag = float(np.linalg.norm(goal(s)[:3, 3] - T_now[:3, 3]))
-            if lag > max_lag or self.clock.now() > t_end:
+            if patient and (lag > self.cfg.follow_max_lag or self.clock.now() > t_end):
                 self.arm.stop()
                 raise PhaseError(f"the hand fell {1000 * lag:.0f} mm behind its path at {s:.1f} of "
                                  f"{duration:.1f} s", retry=True)
-            if lag < self.cfg.follow_keep_up:
+            if lag < self.cfg.follow_keep_up or not patient:
                 s = min(duration, s + loop.dt)
             res = loop.wbc.step_pose(goal(s), limit_speed=False)
             if not res.ok:
@@ -480,7 +480,7 @@ class DoorOpeningApp:
         T0 = self._loop().sync()
         d, T = self.door, self.cfg.turn_time_s
         self._posture_toward(d.turn(angle) @ T0)
-        self._follow(lambda t: d.turn(angle * min(1.0, t / T)) @ T0, T + 0.3, self._check_grasp)
+        self._follow(lambda t: d.turn(angle * min(1.0, t / T)) @ T0, T + 0.3, self._check_grasp, patient=True)
         self._loop().wbc.set_posture_weight(self._loop().wbc.config.posture_weight)
         # the lever angle, as perceived; the held hand's turn when the hand hides the lever
         frame = self._frame()

@@ -89,8 +89,8 @@ class DoorAppConfig:
     close_pregrasp_back: float = 0.04  # m; the open door's handle is close to the body
     # safety of the whole episode
     move_timeout_s: float = 5.0
-    follow_keep_up: float = 0.004  # m: a followed path advances only while the hand is this close to it
-    follow_max_lag: float = 0.02  # m: further behind, the move stops
+    follow_keep_up: float = 0.008  # m: a followed path advances only while the hand is this close to it
+    follow_max_lag: float = 0.025  # m: further behind, the move stops
     # the handle localizer's parameters that differ from LocalizerConfig's defaults
     perception: dict[str, Any] = field(default_factory=dict)
 

@@ -117,6 +117,38 @@ def test_pose_limited_by_the_joint_limits_says_which(wbc):
     assert any("limit" in s for s in res.limiting), res.limiting
 
 
+def test_a_bounded_joint_stays_in_its_bound_and_clearing_restores_it(wbc):
+    """The door app bounds the trunk so the other arm stays clear of a swinging panel."""
+    lo0, hi0 = wbc.joint_range("TrunkYaw")
+    i = wbc.joint_names.index("TrunkYaw")
+    q = _ready(wbc)
+    q[i] = 0.0
+    wbc.set_state(q)
+    T = wbc.T_base_tip()
+    goal = make_T(so3_exp([0, 0, 1.2]) @ T[:3, :3], T[:3, 3] + np.array([0.0, 0.25, 0.0]))  # the trunk would help
+    wbc.bound_joint("TrunkYaw", -0.05, 0.05)
+    try:
+        for _ in range(200):
+            wbc.set_state(q)
+            res = wbc.step_pose(goal)
+            q = q + res.velocities * wbc.dt
+            assert -0.05 - 1e-9 <= q[i] <= 0.05 + 1e-9
+    finally:
+        wbc.clear_bounds()
+    assert wbc.joint_range("TrunkYaw") == (lo0, hi0) and wbc.lower[i] == lo0 and wbc.upper[i] == hi0
+    with pytest.raises(ControlError, match="not a joint"):
+        wbc.bound_joint("LeftEar", 0, 1)
+    with pytest.raises(ControlError, match="finite"):
+        wbc.bound_joint("TrunkYaw", math.nan, 0.1)
+
+
+def test_hull_points_are_the_collision_hulls_in_the_link_frame(wbc):
+    hull = wbc.hull_points("r_wrist")
+    assert hull.shape[1] == 3 and len(hull) > 20
+    assert np.max(np.linalg.norm(hull, axis=1)) < 0.2  # a hand-sized hull around its own link frame
+    assert len(wbc.hull_points("RShoulderPitchLink")) == 0  # not one the QP checks
+
+
 def test_osqp_projection_keeps_the_hand_motion():
     rng = np.random.default_rng(0)
     J = rng.normal(size=(6, 8))

@@ -754,8 +754,7 @@ class DoorOpeningApp:
         q = dict(zip(st.names, st.position, strict=True))
         notes = []
         for j in loop.wbc.arm.whole_body_joints:
-            i = loop.wbc.joint_names.index(j)
-            lo, hi = loop.wbc._limits0[0][i], loop.wbc._limits0[1][i]
+            lo, hi = loop.wbc.joint_range(j)
             t0 = min(hi, max(lo, q[j]))
 
             def gap(t: float, j: str = j) -> float:

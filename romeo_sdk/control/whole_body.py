@@ -244,6 +244,14 @@ class WholeBodyController:
             cache[link] = np.vstack(pts) if pts else np.zeros((0, 3))
         return cache[link]
 
+    def joint_range(self, name: str) -> tuple[float, float]:
+        """A joint's full range here: its URDF limits less the profile's margin (``bound_joint`` narrows it)."""
+        names = self.joint_names + tuple(self.head_joints)
+        if name not in names:
+            raise ControlError(f"'{name}' is not a joint this controller moves ({', '.join(names)})")
+        i = names.index(name)
+        return float(self._limits0[0][i]), float(self._limits0[1][i])
+
     def bound_joint(self, name: str, lower: float, upper: float) -> None:
         """Narrow one joint's range for what comes next (never wider than its margined limits).
 

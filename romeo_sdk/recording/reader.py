@@ -202,8 +202,10 @@ class _Decoder:
             if not isinstance(body, dict):
                 raise ValueError("not an object")
             if schema == "romeo.HandState":
-                s = self.rec.hands.setdefault(str(body["joint"]), Series())
-                s.add(ns, (float(body["aperture"]), bool(body["holding"])))
+                joint = str(body["joint"])
+                if joint not in self.rec.hands:
+                    self.rec.hands[joint] = Series()
+                self.rec.hands[joint].add(ns, (float(body["aperture"]), bool(body["holding"])))
             elif schema == "romeo.FrameInfo":
                 self._frame_part(topic, ns, "info", body)
             return
@@ -215,8 +217,12 @@ class _Decoder:
         if schema == "foxglove.JointStates":
             if topic == "/joint_states":
                 stamp = msg.timestamp.seconds + msg.timestamp.nanos * 1e-9
+                joints = self.rec.joints
                 for j in msg.joints:
-                    self.rec.joints.setdefault(j.name, Series()).add(ns, (stamp, j.position, j.velocity))
+                    series = joints.get(j.name)
+                    if series is None:
+                        series = joints[j.name] = Series()
+                    series.add(ns, (stamp, j.position, j.velocity))
             elif topic.startswith("/commands/"):
                 part = topic.split("/", 2)[2]
                 vals = tuple(j.velocity if part == "velocities" else j.position for j in msg.joints)
@@ -251,4 +257,7 @@ class _Decoder:
                                   {n: float(k[n]) for n in ("fx", "fy", "cx", "cy", "min_range", "max_range",
                                                              "width", "height")},
                                   T, rgb.data, depth.data, depth.encoding)
-            self.rec.frames.setdefault((camera, frame.resolution), Series()).add(ns, frame)
+            key = (camera, frame.resolution)
+            if key not in self.rec.frames:
+                self.rec.frames[key] = Series()
+            self.rec.frames[key].add(ns, frame)

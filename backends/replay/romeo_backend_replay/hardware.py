@@ -46,7 +46,6 @@ class ReplayHardware(Hardware):
         self.recorder = self.expect  # the app's events and estimates are compared, not written
         self.speed = speed
         self.clock = ReplayClock(self.clock_step, speed)
-        self._hand_target: dict[str, float] = {}
         self._frame_cache: dict[tuple[str, str], tuple[int, RGBDFrame]] = {}
         self._fk = None
         self._fk_ns: int | None = None
@@ -115,7 +114,6 @@ class ReplayHardware(Hardware):
         self.expect.command("positions", list(names), targets, self.clock.now())
 
     def command_hand(self, joint: str, fraction: float, speed: float) -> None:
-        self._hand_target[joint] = float(fraction)
         self.expect.command("hand", [joint], [fraction], self.clock.now())
 
     def _hand(self, joint: str) -> tuple[float, bool]:

@@ -693,7 +693,11 @@ class DoorOpeningApp:
         self._tick()
         if self.phase == "retract":
             # the hand is clear: the door must still be where the pull left it
-            angle = self._read_door(DoorAngleMeter(self.door))
+            try:
+                angle = self._read_door(DoorAngleMeter(self.door))
+            except PhaseError as e:  # the arm at rest may hide the panel: say so, keep the settled angle
+                return (f"arm at rest; the door was not re-measured ({e.reason}); "
+                        f"it was let go, still, at {math.degrees(self.door_angle or 0.0):.1f} deg")
             if angle < self.cfg.open_enough - 0.02:
                 raise PhaseError(f"after the retract the door is at {math.degrees(angle):.1f} deg: "
                                  f"the arm pushed it back")
@@ -722,7 +726,7 @@ class DoorOpeningApp:
 
         def gap(P: np.ndarray) -> float:
             along = (P - hinge) @ u
-            g = np.where((along > -0.05) & (along < self.hinge_radius + 0.15), (P - o) @ n, np.inf)
+            g = np.where((along > -0.05) & (along < self.hinge_radius + self.cfg.panel_edge), (P - o) @ n, np.inf)
             return float(np.min(g)) if len(g) else math.inf
 
         out = []
@@ -753,18 +757,23 @@ class DoorOpeningApp:
         st = self.arm.state()
         q = dict(zip(st.names, st.position, strict=True))
         notes = []
+        base = self._panel_gaps(q, body, angle)
+        # guard the links that are clear of the panel now; one already near it (a hip beside the
+        # hinge) would lock the trunk for nothing
+        guarded = tuple(link for link, g in zip(body, base, strict=True) if g >= self.cfg.body_panel_margin)
+        if not guarded:
+            return ""
         for j in loop.wbc.arm.whole_body_joints:
             lo, hi = loop.wbc.joint_range(j)
             t0 = min(hi, max(lo, q[j]))
 
             def gap(t: float, j: str = j) -> float:
-                return float(np.min(self._panel_gaps({**q, j: t}, body, angle)))
+                return float(np.min(self._panel_gaps({**q, j: t}, guarded, angle)))
 
-            floor = min(self.cfg.body_panel_margin, gap(t0))
             a = b = t0
-            while a - 0.05 >= lo and gap(a - 0.05) >= floor:
+            while a - 0.05 >= lo and gap(a - 0.05) >= self.cfg.body_panel_margin:
                 a -= 0.05
-            while b + 0.05 <= hi and gap(b + 0.05) >= floor:
+            while b + 0.05 <= hi and gap(b + 0.05) >= self.cfg.body_panel_margin:
                 b += 0.05
             if a > lo or b < hi:
                 loop.wbc.bound_joint(j, a, b)
@@ -772,16 +781,23 @@ class DoorOpeningApp:
                 notes.append(f"{j} kept within [{a:+.2f}, {b:+.2f}] rad")
         return ", ".join(notes)
 
-    def _path_clear(self, q0: dict[str, float], q1: dict[str, float], samples: int = 12) -> bool:
-        """No checked point comes nearer the panel than the margin, or, if it starts nearer, nearer than it starts."""
-        g0 = self._panel_gaps(q0)
+    def _path_clear(self, q0: dict[str, float], q1: dict[str, float], samples: int = 12,
+                    fingers: bool = True) -> bool:
+        """No checked point comes nearer the panel than the margin, or, if it starts nearer, nearer than it starts.
+
+        ``fingers=False`` checks the arm's hulls and the hand frame only, with no
+        margin: the last resort when no path keeps the fingers' margin too.
+        """
+        nl = len(self.robot.profile.whole_body.self_collision_links)
+        n_items = nl + 1 if not fingers else None
+        g0 = self._panel_gaps(q0)[:n_items]
         # the arm links keep the full margin; the hand and fingers, which rest close beside a door
         # opened toward the body, the smaller one
-        margin = np.full(len(g0), self.cfg.finger_panel_margin)
-        margin[: len(self.robot.profile.whole_body.self_collision_links)] = self.cfg.panel_margin
+        margin = np.full(len(g0), self.cfg.finger_panel_margin if fingers else 0.0)
+        margin[:nl] = self.cfg.panel_margin if fingers else 0.0
         floor = np.minimum(margin, g0 - 0.005)
-        return all(np.all(self._panel_gaps({n: q0[n] + (q1[n] - q0[n]) * k / samples for n in q0}) >= floor)
-                   for k in range(1, samples + 1))
+        return all(np.all(self._panel_gaps({n: q0[n] + (q1[n] - q0[n]) * k / samples for n in q0})[:n_items]
+                          >= floor) for k in range(1, samples + 1))
 
     def _to_rest(self) -> None:
         """Back to rest without sweeping through the open panel.
@@ -810,7 +826,9 @@ class DoorOpeningApp:
             except PhaseError:
                 pass
         else:
-            raise PhaseError("no way back to rest that clears the open door; the arm holds here")
+            st = self.arm.state()
+            if not self._path_clear(dict(zip(st.names, st.position, strict=True)), rest, fingers=False):
+                raise PhaseError("no way back to rest that clears the open door; the arm holds here")
         if not drive_to(self.arm, self.clock, rest, timeout=self.cfg.rest_timeout_s,
                         tolerance=self.cfg.rest_tolerance):
             raise PhaseError("the arm did not get back to rest")

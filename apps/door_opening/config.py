@@ -81,6 +81,7 @@ class DoorAppConfig:
     rest_approach_height: float = 0.10  # m above the rest hand the Cartesian retract ends
     panel_margin: float = 0.02  # m the arm's hulls keep in front of the open panel on its way to rest
     body_panel_margin: float = 0.03  # m the body's hulls keep from the panel at the end of the swing
+    panel_edge: float = 0.06  # m from the handle's axis to the door's free edge (handles sit 5-9 cm in)
     finger_panel_margin: float = 0.015  # m for the hand and its fingers (about the panel's perceived error)
 
     rest_timeout_s: float = 5.0

@@ -112,7 +112,8 @@ class Recording:
     start_ns: int | None = None
     end_ns: int | None = None
     joints: dict[str, Series] = field(default_factory=dict)  # name -> (stamp, position, velocity)
-    hands: dict[str, Series] = field(default_factory=dict)  # joint -> (aperture, holding)
+    hands: dict[str, Series] = field(default_factory=dict)  # joint -> aperture
+    holding: dict[str, Series] = field(default_factory=dict)  # joint -> whether it held something
     frames: dict[tuple[str, str], Series] = field(default_factory=dict)  # (camera, resolution) -> RecordedFrame
     # the streams a re-run is compared with, in recorded order: (ns, payload)
     commands: dict[str, list[tuple[int, tuple[str, ...], tuple[float, ...]]]] = field(default_factory=dict)
@@ -203,9 +204,11 @@ class _Decoder:
                 raise ValueError("not an object")
             if schema == "romeo.HandState":
                 joint = str(body["joint"])
-                if joint not in self.rec.hands:
-                    self.rec.hands[joint] = Series()
-                self.rec.hands[joint].add(ns, (float(body["aperture"]), bool(body["holding"])))
+                for name, table, cast in (("aperture", self.rec.hands, float), ("holding", self.rec.holding, bool)):
+                    if name in body:
+                        if joint not in table:
+                            table[joint] = Series()
+                        table[joint].add(ns, cast(body[name]))
             elif schema == "romeo.FrameInfo":
                 self._frame_part(topic, ns, "info", body)
             return

@@ -38,7 +38,7 @@ JSON_SCHEMAS: dict[str, dict] = {
                        "T_base_camera": {"type": "array", "items": {"type": "number"}}}},
     "romeo.HandState": {
         "type": "object", "title": "romeo.HandState",
-        "description": "Measured hand aperture (0 closed, 1 open) and whether it holds an object.",
+        "description": "A hand reading: measured aperture (0 closed, 1 open), whether it holds an object, or both.",
         "properties": {"stamp": {"type": "number"}, "joint": {"type": "string"},
                        "aperture": {"type": "number"}, "holding": {"type": "boolean"}}},
 }
@@ -135,8 +135,10 @@ class Recorder:
         """A scene marker for a handle estimate: an arrow from the axis along the lever."""
         self._put("marker", np.asarray(T_base_handle, float).copy(), float(length), float(stamp))
 
-    def log_hand(self, joint: str, aperture: float, holding: bool, stamp: float) -> None:
-        self._put("hand", joint, float(aperture), bool(holding), float(stamp))
+    def log_hand(self, joint: str, stamp: float, aperture: float | None = None, holding: bool | None = None) -> None:
+        """A hand reading: its aperture, whether it holds something, or both."""
+        self._put("hand", joint, float(stamp), None if aperture is None else float(aperture),
+                  None if holding is None else bool(holding))
 
     def add_metadata(self, name: str, data: dict[str, Any]) -> None:
         """A metadata record (strings; other values as JSON), e.g. the app and its configuration."""
@@ -281,9 +283,13 @@ class Recorder:
                                                       color=orange)])
         yield "/markers", SceneUpdate(entities=[entity]), t
 
-    def _encode_hand(self, joint, aperture, holding, t):
-        yield "/hands", ("romeo.HandState", {"stamp": t, "joint": joint, "aperture": aperture,
-                                             "holding": holding}), t
+    def _encode_hand(self, joint, t, aperture, holding):
+        body = {"stamp": t, "joint": joint}
+        if aperture is not None:
+            body["aperture"] = aperture
+        if holding is not None:
+            body["holding"] = holding
+        yield "/hands", ("romeo.HandState", body), t
 
     def _encode_log(self, text, t, level, name):
         from foxglove_schemas_protobuf.Log_pb2 import Log

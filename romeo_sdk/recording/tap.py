@@ -21,7 +21,7 @@ class RecordingHardware(Hardware):
         self.frames = tuple(frames)  # model frames (the hands) recorded with every camera frame
         self._last_joint_stamp: dict[tuple[str, ...], float] = {}
         self._last_frame: dict[str, int] = {}
-        self._last_hand: dict[str, tuple[float, float, bool]] = {}
+        self._last_hand: dict[tuple[str, str], tuple[float, float | bool]] = {}
 
     @property
     def clock(self):  # type: ignore[override]
@@ -67,22 +67,21 @@ class RecordingHardware(Hardware):
 
     def read_hand(self, joint: str) -> float:
         a = self.inner.read_hand(joint)
-        self._log_hand(joint, a, None)
+        self._log_hand(joint, "aperture", a)
         return a
 
     def hand_holding(self, joint: str) -> bool:
         h = self.inner.hand_holding(joint)
-        self._log_hand(joint, None, h)
+        self._log_hand(joint, "holding", h)
         return h
 
-    def _log_hand(self, joint: str, aperture: float | None, holding: bool | None) -> None:
-        """Both readings, once per instant or change, so a replay can answer either at any time."""
+    def _log_hand(self, joint: str, field: str, value: float | bool) -> None:
+        """What was read, once per instant or change, so a replay can answer the same question then."""
         t = self.inner.clock.now()
-        a = self.inner.read_hand(joint) if aperture is None else aperture
-        h = self.inner.hand_holding(joint) if holding is None else holding
-        if self._last_hand.get(joint) != (t, a, h):
-            self._last_hand[joint] = (t, a, h)
-            self.recorder.log_hand(joint, a, h, t)
+        key = (joint, field)
+        if self._last_hand.get(key) != (t, value):
+            self._last_hand[key] = (t, value)
+            self.recorder.log_hand(joint, t, **{field: value})
 
     def camera_intrinsics(self, camera: str, resolution: str):
         return self.inner.camera_intrinsics(camera, resolution)

@@ -116,20 +116,20 @@ class ReplayHardware(Hardware):
     def command_hand(self, joint: str, fraction: float, speed: float) -> None:
         self.expect.command("hand", [joint], [fraction], self.clock.now())
 
-    def _hand(self, joint: str) -> tuple[float, bool]:
+    def _hand(self, joint: str, table: dict, what: str):
         ns = self._now_ns()
-        series = self.recording.hands.get(joint)
+        series = table.get(joint)
         sample = series.at(ns) if series is not None else None
         if sample is None:
-            raise CommandError(f"the recording has no state of hand '{joint}' at {ns / 1e9:.3f} s "
+            raise CommandError(f"the recording has no {what} of hand '{joint}' at {ns / 1e9:.3f} s "
                                f"(recordings older than hand states cannot drive a gripper)")
         return sample[1]
 
     def read_hand(self, joint: str) -> float:
-        return self._hand(joint)[0]
+        return self._hand(joint, self.recording.hands, "aperture")
 
     def hand_holding(self, joint: str) -> bool:
-        return self._hand(joint)[1]
+        return self._hand(joint, self.recording.holding, "grasp state")
 
     def camera_intrinsics(self, camera: str, resolution: str) -> CameraIntrinsics:
         series = self.recording.frames.get((camera, resolution))

@@ -745,7 +745,7 @@ class DoorOpeningApp:
         rest = self.robot.profile.postures.get("rest", {})
         return {j: v for j, v in rest.items() if j not in self.arm.joint_names}
 
-    def _bound_body_joints(self, angle: float) -> str:
+    def _bound_body_joints(self, angle: float) -> None:
         """Bound the whole-body joints so the body stays clear of the panel swung to ``angle``.
 
         A trunk turn that helps the hand along the arc swings the rest of the
@@ -756,13 +756,12 @@ class DoorOpeningApp:
         body = tuple(self.robot.profile.whole_body.self_collision_against)
         st = self.arm.state()
         q = dict(zip(st.names, st.position, strict=True))
-        notes = []
         base = self._panel_gaps(q, body, angle)
         # guard the links that are clear of the panel now; one already near it (a hip beside the
         # hinge) would lock the trunk for nothing
         guarded = tuple(link for link, g in zip(body, base, strict=True) if g >= self.cfg.body_panel_margin)
         if not guarded:
-            return ""
+            return
         for j in loop.wbc.arm.whole_body_joints:
             lo, hi = loop.wbc.joint_range(j)
             t0 = min(hi, max(lo, q[j]))
@@ -778,8 +777,6 @@ class DoorOpeningApp:
             if a > lo or b < hi:
                 loop.wbc.bound_joint(j, a, b)
                 self.ik.bounds[j] = (a, b)
-                notes.append(f"{j} kept within [{a:+.2f}, {b:+.2f}] rad")
-        return ", ".join(notes)
 
     def _path_clear(self, q0: dict[str, float], q1: dict[str, float], samples: int = 12,
                     fingers: bool = True) -> bool:

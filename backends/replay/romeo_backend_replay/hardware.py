@@ -175,10 +175,7 @@ class ReplayHardware(Hardware):
                 sample = series.at(ns)
                 if sample is not None:
                     q[n] = sample[1][1]
-            try:
-                self._fk.set(q)
-            except (KeyError, ValueError) as e:
-                raise CommandError(f"the recorded joints do not fit the model: {e}") from None
+            self._fk.set(q)  # names the model lacks are skipped
             self._fk_ns = ns
         if not self._fk.model.existFrame(frame):
             raise CommandError(f"unknown frame '{frame}'")

@@ -85,11 +85,15 @@ def run_bench_record(args) -> int:
     with tempfile.TemporaryDirectory() as tmp, tqdm(total=2 * args.repeats + 2, desc="record benchmark", unit="run",
                                                     file=sys.stderr) as bar:
         path = Path(tmp) / "bench.mcap"
-        for _ in range(args.repeats):
-            off, _ = _run(args, None)
-            bar.update(1)
-            on, dropped = _run(args, path)
-            bar.update(1)
+        for i in range(args.repeats):
+            # the order alternates (off-on, on-off, ...), so a drift in the machine's speed cancels out
+            for record in ((None, path) if i % 2 == 0 else (path, None)):
+                tick, n = _run(args, record)
+                if record is None:
+                    off = tick
+                else:
+                    on, dropped = tick, n
+                bar.update(1)
             offs.append(off)
             ons.append(on)
             ratios.append(on / off)
@@ -112,8 +116,8 @@ def run_bench_record(args) -> int:
            "episode_door_seed": args.door_seed, "replay_episodes": replays}
     print(f"tick with recording off {out['tick_ms_recording_off']:.2f} ms, on {out['tick_ms_recording_on']:.2f} ms: "
           f"overhead {out['tick_overhead_pct']:+.1f} % (median of {args.repeats} pairs)   [target <= 5 %]")
-    print(f"file size {out['mb_per_min']:.0f} MB per minute (VGA RGB-D at {args.camera_hz:g} Hz, depth 32FC1, zstd); "
-          f"dropped {dropped}")
+    print(f"file size {out['mb_per_min']:.0f} MB per minute (VGA RGB-D at {args.camera_hz:g} Hz, depth 32FC1, "
+          f"lz4 chunks); dropped {dropped}")
     for name, r in replays.items():
         label = "replay_speed_x" if name == "open_close" else "replay_speed_x_open_only"
         print(f"replay of door {args.door_seed} ({name.replace('_', ' + ')}, {r['recorded_s']:.1f} s recorded) through "

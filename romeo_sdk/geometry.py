@@ -6,6 +6,7 @@ Naming: ``T_a_b`` is frame b expressed in frame a, so ``p_a = T_a_b @ p_b`` and
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import numpy as np
@@ -105,8 +106,13 @@ def so3_exp(w: Sequence[float] | np.ndarray) -> np.ndarray:
 
 def so3_log(R: np.ndarray) -> np.ndarray:
     """Axis-angle vector of a rotation matrix, stable near 0 and near pi."""
-    c = (np.trace(R) - 1.0) / 2.0
-    th = float(np.arccos(np.clip(c, -1.0, 1.0)))
+    # scalar maths on Python floats: the control loop calls this thousands of times an episode, and
+    # numpy's per-call overhead on a scalar was most of its cost (libm's acos may differ from numpy's
+    # by an ulp: a run and its replay use the same code, so they still agree bit for bit)
+    c = (float(R[0, 0]) + float(R[1, 1]) + float(R[2, 2]) - 1.0) / 2.0
+    if math.isnan(c):
+        return np.full(3, np.nan)  # a NaN in stays a NaN out, never a made-up rotation
+    th = math.acos(min(1.0, max(-1.0, c)))
     if th < 1e-9:
         return np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]]) / 2.0
     if np.pi - th < 1e-6:
@@ -127,4 +133,5 @@ def rotation_angle(R_a: np.ndarray, R_b: np.ndarray) -> float:
 
 def pose_error(T_a: np.ndarray, T_b: np.ndarray) -> tuple[float, float]:
     """Distance (m) and rotation angle (rad) between two poses."""
-    return float(np.linalg.norm(T_b[:3, 3] - T_a[:3, 3])), rotation_angle(T_a[:3, :3], T_b[:3, :3])
+    d = T_b[:3, 3] - T_a[:3, 3]
+    return math.sqrt(float(d @ d)), rotation_angle(T_a[:3, :3], T_b[:3, :3])

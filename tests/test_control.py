@@ -297,3 +297,25 @@ def test_gaze_task_turns_the_head_toward_a_target():
         assert res.ok and res.head_targets
         head = res.head_targets
     assert angles[-1] < 0.5 * angles[0]
+
+
+def test_what_blocked_a_step_is_found_when_asked_and_asking_changes_nothing():
+    """The geometric diagnosis is computed lazily, from the step's own end state, and puts the model back."""
+    a, b = WholeBodyController(PROFILE, MODEL), WholeBodyController(PROFILE, MODEL)
+    q = _ready(a)
+    a.set_state(q)
+    T = a.T_base_tip()
+    # into the chest: the self-collision rows must stop it
+    goal = make_T(T[:3, :3], np.array([0.1, 0.0, T[2, 3]]))
+    qa, qb, seen = q.copy(), q.copy(), set()
+    for _ in range(250):
+        a.set_state(qa)
+        b.set_state(qb)
+        ra, rb = a.step_pose(goal), b.step_pose(goal)
+        seen.update(ra.limiting)  # asked every tick on a, never on b
+        assert np.array_equal(a.T_base_tip(), b.T_base_tip())  # the model is back where it was
+        assert np.array_equal(ra.velocities, rb.velocities)
+        qa, qb = qa + ra.velocities * a.dt, qb + rb.velocities * b.dt
+    assert ra.position_error > 0.05
+    assert any(s.startswith("self-collision") for s in seen), seen
+    assert any(s.startswith("self-collision") for s in rb.limiting), rb.limiting

@@ -66,11 +66,12 @@ def limit_velocity(
     cannot carry it past. A joint already outside its (margined) range may only
     move back inside.
     """
-    v = np.clip(v, -limits.velocity, limits.velocity)
+    # minimum/maximum rather than clip: the same bounds, without clip's per-call overhead (every tick)
+    v = np.maximum(np.minimum(v, limits.velocity), -limits.velocity)
     horizon = APPROACH_TICKS * dt
     v_max_up = np.maximum((limits.upper - q) / horizon, 0.0)
     v_max_down = np.minimum((limits.lower - q) / horizon, 0.0)
-    return np.clip(v, v_max_down, v_max_up)
+    return np.minimum(np.maximum(v, v_max_down), v_max_up)
 
 
 def clamp_positions(q: np.ndarray, limits: JointLimits) -> np.ndarray:

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import math
 import os
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -55,9 +56,20 @@ class ControlResult:
     head_targets: dict[str, float] = field(default_factory=dict)
     position_error: float = 0.0  # m, hand to its goal after this step (model)
     orientation_error: float = 0.0  # rad
-    limiting: list[str] = field(default_factory=list)  # constraints at their bound this tick
     reason: str = ""
     solve_s: float = 0.0
+    _limiting: list[str] | Callable[[], list[str]] = field(default_factory=list, repr=False)
+
+    @property
+    def limiting(self) -> list[str]:
+        """Constraints at their bound this tick.
+
+        Found when first asked for: the self-collision distances and the CoM check cost as
+        much as the solve itself, and most ticks' answers are never asked why they fell short.
+        """
+        if callable(self._limiting):
+            self._limiting = self._limiting()
+        return self._limiting
 
 
 class WholeBodyController:
@@ -97,9 +109,12 @@ class WholeBodyController:
         """The URDF without the meshes the controller never looks at.
 
         Loading ROMEO's 88 Collada meshes takes 0.8 s, most of a replay's start-up;
-        the QP needs only the self-collision links' collision meshes (14 of them).
+        the QP needs only the self-collision links' collision meshes (14 of them), and
+        of those only their convex hulls (cached, see ``hulls``).
         """
         import xml.etree.ElementTree as ET
+
+        from romeo_sdk.control.hulls import hull_mesh
 
         wb = self.profile.whole_body
         keep = set(wb.self_collision_links) | set(wb.self_collision_against) if self.config.self_collision else set()
@@ -107,9 +122,16 @@ class WholeBodyController:
         for link in root.findall("link"):
             for v in link.findall("visual"):
                 link.remove(v)
-            if link.get("name") not in keep:
-                for c in link.findall("collision"):
+            for c in link.findall("collision"):
+                if link.get("name") not in keep:
                     link.remove(c)
+                    continue
+                for mesh in c.iter("mesh"):
+                    name = mesh.get("filename", "")
+                    if name.startswith("package://"):
+                        hull = hull_mesh(model.package_dir / name[len("package://"):])
+                        if hull is not None:
+                            mesh.set("filename", str(hull))
         return ET.tostring(root, encoding="unicode")
 
     def _setup_collisions(self) -> list[tuple[str, str]]:
@@ -354,13 +376,30 @@ class WholeBodyController:
         T_tip = self.T_base_tip()
         pe, oe = pose_error(T_tip, T_goal)
         # the distance and CoM checks cost as much as the solve: only look for what blocked the
-        # hand when this tick's step fell short by more than a millimetre (or half a degree)
+        # hand when this tick's step fell short by more than a millimetre (or half a degree),
+        # and only if someone asks
         sp, so = pose_error(T_tip, T_step)
         short = sp > 1e-3 or so > 1e-2
-        res = ControlResult(True, names, v, head, pe, oe, self._active(q1, v, geometric=short), solve_s=dt_solve)
+        why = self._diagnosis(q1, v, {**h0, **head}) if short else self._active(q1, v, geometric=False)
+        res = ControlResult(True, names, v, head, pe, oe, solve_s=dt_solve, _limiting=why)
         # leave the model where it was measured; the next tick re-seats it anyway
         self.set_state(dict(zip(names, q_meas, strict=True)), h0)
         return res
+
+    def _diagnosis(self, q1: np.ndarray, v: np.ndarray, head: dict[str, float]) -> Callable[[], list[str]]:
+        """What limited a step, computed later: seats the model at the step's end, asks, and puts
+        the model back exactly as it then is."""
+        q1, v, head = q1.copy(), v.copy(), dict(head)
+
+        def diagnose() -> list[str]:
+            r = self.robot
+            now = {n: r.get_joint(n) for n in (*self.joint_names, *self.head_joints)}
+            self.set_state(dict(zip(self.joint_names, q1, strict=True)), head)
+            try:
+                return self._active(q1, v, geometric=True)
+            finally:
+                self.set_state({n: now[n] for n in self.joint_names}, {n: now[n] for n in self.head_joints})
+        return diagnose
 
     def _active(self, q: np.ndarray, v: np.ndarray | None = None, geometric: bool = True) -> list[str]:
         """Constraints at their bound: joint limits, joint speeds, and (``geometric``) collision

@@ -5,6 +5,12 @@ which the control loop cannot spend. The loop only enqueues (never blocks); a
 full queue drops the message and counts it. Chunks are small (about a second of
 camera data at most), so a run killed mid-way loses at most the chunk being
 written: everything before it is readable (``romeo inspect`` recovers it).
+
+Why lz4 chunks by default: the writer thread's compression competes with the
+control loop for the machine (and the loop's backend holds the GIL). On the
+bench's free-running VGA loop, zstd cost the tick 6 % and lz4 2.3 %, for files
+about 1.7 times larger. ``compression="zstd"`` gives the smaller files; both
+are MCAP's standard chunk compressions and open in Foxglove.
 """
 
 from __future__ import annotations
@@ -69,7 +75,7 @@ class Recorder:
 
     def __init__(self, path: str | Path, metadata: dict[str, Any] | None = None,
                  chunk_bytes: int = CHUNK_BYTES, queue_size: int = QUEUE_SIZE, depth_encoding: str = "32FC1",
-                 queued_frames: int = QUEUED_FRAMES) -> None:
+                 queued_frames: int = QUEUED_FRAMES, compression: str = "lz4") -> None:
         from mcap.writer import CompressionType
         from mcap.writer import Writer as McapWriter
 
@@ -79,7 +85,10 @@ class Recorder:
             self._f = self.path.open("wb")
         except OSError as e:
             raise RecordingError(f"cannot write the recording {self.path}: {e.strerror}") from None
-        self._writer = McapWriter(self._f, chunk_size=chunk_bytes, compression=CompressionType.ZSTD,
+        kinds = {"lz4": CompressionType.LZ4, "zstd": CompressionType.ZSTD, "none": CompressionType.NONE}
+        if compression not in kinds:
+            raise RecordingError(f"compression must be one of {', '.join(kinds)}, not {compression!r}")
+        self._writer = McapWriter(self._f, chunk_size=chunk_bytes, compression=kinds[compression],
                                   enable_crcs=True)
         self._writer.start(profile="", library="romeo_sdk")
         self._channels: dict[str, int] = {}

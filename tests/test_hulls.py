@@ -66,7 +66,8 @@ def test_without_a_writable_cache_the_controller_uses_the_original_meshes(tmp_pa
     meshes = {g.meshPath for g in fast.robot.collision_model.geometryObjects}
     assert all(m.startswith(str(tmp_path / "cache")) for m in meshes)  # every collision mesh is a hull
     assert len(os.listdir(tmp_path / "cache" / "hulls")) == len(meshes)
-    assert not any(m.startswith(str(tmp_path)) for m in {g.meshPath for g in slow.robot.collision_model.geometryObjects})
+    originals = {g.meshPath for g in slow.robot.collision_model.geometryObjects}
+    assert not any(m.startswith(str(tmp_path)) for m in originals)
     d = _directions()
     for link in PROFILE.whole_body.self_collision_links:
         a, b = slow.hull_points(link), fast.hull_points(link)

@@ -73,6 +73,20 @@ def reader_iter(path, topic):
         yield from make_reader(f, decoder_factories=[DecoderFactory()]).iter_decoded_messages(topics=[topic])
 
 
+def test_an_image_serialised_with_its_pixels_appended_parses_as_the_same_message():
+    from foxglove_schemas_protobuf.RawImage_pb2 import RawImage
+
+    from romeo_sdk.recording.recorder import _with_bytes_field
+
+    for n in (0, 1, 127, 128, 300, 3 * 640 * 480, 2**21 + 5):  # varint lengths of 1 to 4 bytes
+        pixels = np.random.default_rng(n).integers(0, 255, n, dtype=np.uint8)
+        head = RawImage(frame_id="camera_optical", width=7, height=3, encoding="rgb8", step=21)
+        out = _with_bytes_field(head, RawImage.DESCRIPTOR.fields_by_name["data"].number, memoryview(pixels))
+        parsed = RawImage.FromString(out.data)
+        assert out.type is RawImage and parsed.data == pixels.tobytes()
+        assert (parsed.frame_id, parsed.width, parsed.step, parsed.encoding) == ("camera_optical", 7, 21, "rgb8")
+
+
 def test_depth_as_16uc1_millimetres(tmp_path):
     from mcap.reader import make_reader
     from mcap_protobuf.decoder import DecoderFactory
@@ -165,6 +179,28 @@ def test_not_a_recording_is_a_clear_error(tmp_path, capsys):
     assert "not found" in capsys.readouterr().err
 
 
+def test_a_paused_recorder_records_nothing_and_the_robot_still_moves(tmp_path):
+    from romeo_sdk.recording.reader import Recording
+
+    path = tmp_path / "parts.mcap"
+    with open_robot("pybullet", world=DoorSpec.random(2), seed=4, record=path) as r:
+        r.camera.set_resolution("qvga")
+        elbow = r.right_arm.joint_names.index("RElbowYaw")
+        seen = []
+        for i in range(30):
+            r.hardware.enabled = not 10 <= i < 20  # the middle ten ticks unrecorded
+            r.right_arm.command_velocities({"RElbowYaw": 0.0 if 10 <= i < 20 else 0.3})  # stopped while paused
+            r.camera.read()
+            r.clock.sleep(0.01)
+            seen.append(r.right_arm.positions()[elbow])
+    rec = Recording.load(path)
+    stamps = [ns / 1e9 - rec.start_ns / 1e9 for ns, _, _ in rec.commands["velocities"]]
+    assert not any(0.105 <= t < 0.195 for t in stamps)  # nothing from the paused ticks
+    assert any(t < 0.1 for t in stamps) and any(t >= 0.2 for t in stamps)
+    # the commands reached the robot while paused: it stopped, then moved again
+    assert abs(seen[19] - seen[12]) < 0.002 < seen[29] - seen[19]
+
+
 def test_a_full_queue_drops_and_counts_instead_of_blocking(tmp_path):
     rec = Recorder(tmp_path / "q.mcap", {"robot": "test"}, queue_size=2)
     from romeo_sdk.interfaces.joints import JointState
@@ -182,9 +218,10 @@ def test_bench_record_cli_writes_figures(tmp_path):
     import json
 
     out = tmp_path / "br.json"
-    assert main(["bench", "record", "--seconds", "1", "--repeats", "1", "--json", str(out)]) == 0
+    assert main(["bench", "record", "--seconds", "2", "--block", "0.5", "--repeats", "1", "--json", str(out)]) == 0
     doc = json.loads(out.read_text())
     assert doc["tick_ms_recording_off"] > 0 and doc["tick_ms_recording_on"] > 0 and doc["mb_per_min"] > 0
+    assert len(doc["tick_overhead_pct_per_pair"]) == 2  # four blocks: off-on, on-off
     # the door episode re-ran on its recording, bit for bit, and faster than it was recorded
     assert doc["replay_bit_exact"] and doc["replay_speed_x"] > 1.0 and doc["replay_speed_x_open_only"] > 1.0
     assert doc["replay_episodes"]["open_close"]["recorded_s"] > doc["replay_episodes"]["open"]["recorded_s"] > 5.0

@@ -6,11 +6,9 @@ full queue drops the message and counts it. Chunks are small (about a second of
 camera data at most), so a run killed mid-way loses at most the chunk being
 written: everything before it is readable (``romeo inspect`` recovers it).
 
-Why lz4 chunks by default: the writer thread's compression competes with the
-control loop for the machine (and the loop's backend holds the GIL). On the
-bench's free-running VGA loop, zstd cost the tick 6 % and lz4 2.3 %, for files
-about 1.7 times larger. ``compression="zstd"`` gives the smaller files; both
-are MCAP's standard chunk compressions and open in Foxglove.
+``compression``: zstd chunks by default; ``lz4`` halves the writer thread's
+compression time (3.0 ms against 5.3 per VGA RGB-D frame) for files 1.7 to 2.5 times
+larger. Both are MCAP's standard chunk compressions and open in Foxglove.
 """
 
 from __future__ import annotations
@@ -61,6 +59,31 @@ class RecorderStats:
     per_topic: dict[str, int] = field(default_factory=dict)
 
 
+@dataclass(frozen=True)
+class _Serialized:
+    """A protobuf message already serialised: its class (for the channel's schema) and its bytes."""
+
+    type: type
+    data: bytes
+
+
+def _with_bytes_field(msg, number: int, payload) -> _Serialized:
+    """``msg`` serialised, with a length-delimited field ``number`` holding ``payload`` appended.
+
+    Why not ``msg.data = payload``: protobuf copies a 1-2 MB image twice more (into the message,
+    then into its serialisation), under the GIL, which the control loop's backend needs back.
+    For a VGA RGB-D frame this takes 0.18 ms instead of 0.61. Protobuf's wire format lets a
+    field follow the others, so any parser reads the very same message.
+    """
+    n, varint = len(payload), bytearray()
+    while True:
+        low, n = n & 0x7F, n >> 7
+        varint.append(low | (0x80 if n else 0))
+        if not n:
+            break
+    return _Serialized(type(msg), b"".join((msg.SerializeToString(), bytes([number << 3 | 2]), varint, payload)))
+
+
 def _stamp(t: float):
     from google.protobuf.timestamp_pb2 import Timestamp
 
@@ -75,7 +98,7 @@ class Recorder:
 
     def __init__(self, path: str | Path, metadata: dict[str, Any] | None = None,
                  chunk_bytes: int = CHUNK_BYTES, queue_size: int = QUEUE_SIZE, depth_encoding: str = "32FC1",
-                 queued_frames: int = QUEUED_FRAMES, compression: str = "lz4") -> None:
+                 queued_frames: int = QUEUED_FRAMES, compression: str = "zstd") -> None:
         from mcap.writer import CompressionType
         from mcap.writer import Writer as McapWriter
 
@@ -85,7 +108,7 @@ class Recorder:
             self._f = self.path.open("wb")
         except OSError as e:
             raise RecordingError(f"cannot write the recording {self.path}: {e.strerror}") from None
-        kinds = {"lz4": CompressionType.LZ4, "zstd": CompressionType.ZSTD, "none": CompressionType.NONE}
+        kinds = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4, "none": CompressionType.NONE}
         if compression not in kinds:
             raise RecordingError(f"compression must be one of {', '.join(kinds)}, not {compression!r}")
         self._writer = McapWriter(self._f, chunk_size=chunk_bytes, compression=kinds[compression],
@@ -199,13 +222,14 @@ class Recorder:
                 cid = self._channels[topic] = self._writer.register_channel(topic, "json", sid)
             data = json.dumps(body, separators=(",", ":")).encode()
         else:
+            serialized = msg if isinstance(msg, _Serialized) else _Serialized(type(msg), msg.SerializeToString())
             cid = self._channels.get(topic)
             if cid is None:
                 from mcap_protobuf.schema import register_schema
 
-                sid = register_schema(self._writer, type(msg))
+                sid = register_schema(self._writer, serialized.type)
                 cid = self._channels[topic] = self._writer.register_channel(topic, "protobuf", sid)
-            data = msg.SerializeToString()
+            data = serialized.data
         self._writer.add_message(channel_id=cid, log_time=ns, data=data, publish_time=ns)
 
     def _encode_rgbd(self, frame, camera: str, resolution: str):
@@ -213,16 +237,19 @@ class Recorder:
         from foxglove_schemas_protobuf.RawImage_pb2 import RawImage
 
         k, t, fid = frame.intrinsics, frame.stamp, f"{camera}_optical"
-        rgb = RawImage(timestamp=_stamp(t), frame_id=fid, width=k.width, height=k.height, encoding="rgb8",
-                       step=3 * k.width, data=np.ascontiguousarray(frame.rgb).tobytes())
+        data = RawImage.DESCRIPTOR.fields_by_name["data"].number
+
+        def image(encoding: str, bpp: int, pixels: np.ndarray) -> _Serialized:
+            head = RawImage(timestamp=_stamp(t), frame_id=fid, width=k.width, height=k.height, encoding=encoding,
+                            step=bpp * k.width)
+            return _with_bytes_field(head, data, memoryview(pixels).cast("B"))
+
+        rgb = image("rgb8", 3, np.ascontiguousarray(frame.rgb, np.uint8))
         if self.depth_encoding == "32FC1":  # metres as captured, NaN = invalid: no conversion pass
-            depth = RawImage(timestamp=_stamp(t), frame_id=fid, width=k.width, height=k.height, encoding="32FC1",
-                             step=4 * k.width, data=np.ascontiguousarray(frame.depth, "<f4").tobytes())
+            depth = image("32FC1", 4, np.ascontiguousarray(frame.depth, "<f4"))
         else:
             mm = np.nan_to_num(frame.depth * 1000.0, nan=0.0)
-            depth = RawImage(timestamp=_stamp(t), frame_id=fid, width=k.width, height=k.height,
-                             encoding="16UC1", step=2 * k.width,
-                             data=np.clip(np.round(mm), 0, 65535).astype("<u2").tobytes())
+            depth = image("16UC1", 2, np.clip(np.round(mm), 0, 65535).astype("<u2"))
         cal = CameraCalibration(timestamp=_stamp(t), frame_id=fid, width=k.width, height=k.height,
                                 distortion_model="plumb_bob", D=[0.0] * 5, K=k.K.reshape(-1).tolist(),
                                 R=np.eye(3).reshape(-1).tolist(),

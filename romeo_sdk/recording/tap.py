@@ -22,6 +22,9 @@ class RecordingHardware(Hardware):
         self._last_joint_stamp: dict[tuple[str, ...], float] = {}
         self._last_frame: dict[str, int] = {}
         self._last_hand: dict[tuple[str, str], tuple[float, float | bool]] = {}
+        # False pauses recording: every call still reaches the backend, nothing is logged
+        # (a run recorded in parts; ``bench record`` alternates on and off in one loop)
+        self.enabled = True
 
     @property
     def clock(self):  # type: ignore[override]
@@ -47,6 +50,8 @@ class RecordingHardware(Hardware):
 
     def read_joints(self, names: Sequence[str]):
         st = self.inner.read_joints(names)
+        if not self.enabled:
+            return st
         key = tuple(names)
         if self._last_joint_stamp.get(key) != st.stamp:  # once per instant, however often it is read
             self._last_joint_stamp[key] = st.stamp
@@ -55,15 +60,18 @@ class RecordingHardware(Hardware):
 
     def command_velocities(self, names: Sequence[str], velocities: np.ndarray) -> None:
         self.inner.command_velocities(names, velocities)
-        self.recorder.log_command("velocities", names, velocities, self.inner.clock.now())
+        if self.enabled:
+            self.recorder.log_command("velocities", names, velocities, self.inner.clock.now())
 
     def command_positions(self, names: Sequence[str], targets: np.ndarray, speeds: np.ndarray) -> None:
         self.inner.command_positions(names, targets, speeds)
-        self.recorder.log_command("positions", names, targets, self.inner.clock.now(), kind="position")
+        if self.enabled:
+            self.recorder.log_command("positions", names, targets, self.inner.clock.now(), kind="position")
 
     def command_hand(self, joint: str, fraction: float, speed: float) -> None:
         self.inner.command_hand(joint, fraction, speed)
-        self.recorder.log_command("hand", [joint], [fraction], self.inner.clock.now(), kind="position")
+        if self.enabled:
+            self.recorder.log_command("hand", [joint], [fraction], self.inner.clock.now(), kind="position")
 
     def read_hand(self, joint: str) -> float:
         a = self.inner.read_hand(joint)
@@ -77,6 +85,8 @@ class RecordingHardware(Hardware):
 
     def _log_hand(self, joint: str, field: str, value: float | bool) -> None:
         """What was read, once per instant or change, so a replay can answer the same question then."""
+        if not self.enabled:
+            return
         t = self.inner.clock.now()
         key = (joint, field)
         if self._last_hand.get(key) != (t, value):
@@ -88,7 +98,7 @@ class RecordingHardware(Hardware):
 
     def read_rgbd(self, camera: str, resolution: str):
         frame = self.inner.read_rgbd(camera, resolution)
-        if self._last_frame.get(camera) != frame.frame_id:
+        if self.enabled and self._last_frame.get(camera) != frame.frame_id:
             self._last_frame[camera] = frame.frame_id
             self.recorder.log_rgbd(frame, camera, resolution)
             for name in self.frames:

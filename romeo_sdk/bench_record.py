@@ -93,6 +93,13 @@ def _replay_speed(args, tmp: str, close: bool) -> dict:
             "success": bool(live.success and live.close_success is not False)}
 
 
+def _ci90(ratios: list[float]) -> list[float]:
+    rng = np.random.default_rng(0)
+    r = np.asarray(ratios, float)
+    medians = [np.median(rng.choice(r, len(r))) for _ in range(2000)]
+    return [100 * (float(x) - 1) for x in np.percentile(medians, [5, 95])]
+
+
 def run_bench_record(args) -> int:
     from tqdm import tqdm
 
@@ -120,6 +127,8 @@ def run_bench_record(args) -> int:
            "tick_ms_recording_off": 1000 * off, "tick_ms_recording_on": 1000 * on,
            "tick_overhead_pct": 100 * (float(np.median(ratios)) - 1),
            "tick_overhead_pct_per_pair": [100 * (x - 1) for x in ratios],
+           # how far the median could be off on this machine: a bootstrap over the pairs (seeded)
+           "tick_overhead_pct_ci90": _ci90(ratios),
            "tick_overhead_pct_of_means": 100 * (float(np.mean(ons)) / float(np.mean(offs)) - 1),
            "mb_per_min": size / 1e6 / recorded_s * 60,
            "dropped_messages": dropped,
@@ -129,7 +138,9 @@ def run_bench_record(args) -> int:
            "episode_door_seed": args.door_seed, "replay_episodes": replays}
     print(f"tick with recording off {out['tick_ms_recording_off']:.2f} ms, on {out['tick_ms_recording_on']:.2f} ms: "
           f"overhead {out['tick_overhead_pct']:+.1f} % (median of {len(ratios)} adjacent block pairs of "
-          f"{args.block:g} s; of the means {out['tick_overhead_pct_of_means']:+.1f} %)   [target <= 5 %]")
+          f"{args.block:g} s, 90 % interval {out['tick_overhead_pct_ci90'][0]:+.1f} to "
+          f"{out['tick_overhead_pct_ci90'][1]:+.1f} %; of the means {out['tick_overhead_pct_of_means']:+.1f} %)   "
+          f"[target <= 5 %]")
     print(f"file size {out['mb_per_min']:.0f} MB per minute (VGA RGB-D at {args.camera_hz:g} Hz, depth 32FC1, "
           f"zstd chunks); dropped {dropped}")
     for name, r in replays.items():

@@ -182,7 +182,7 @@ def build_parser() -> argparse.ArgumentParser:
     br = bsub.add_parser("record", help="recording's cost per control tick, and file size")
     br.add_argument("--backend", default="pybullet")
     br.add_argument("--seed", type=int, default=0)
-    br.add_argument("--seconds", type=float, default=40.0, help="simulated seconds of the loop, all blocks")
+    br.add_argument("--seconds", type=float, default=80.0, help="simulated seconds of the loop, all blocks")
     br.add_argument("--block", type=float, default=1.0, help="simulated seconds per block, recorded or not")
     br.add_argument("--camera-hz", type=float, default=15.0)
     br.add_argument("--repeats", type=int, default=3, help="timed replays of the episode")

@@ -90,6 +90,7 @@ class DoorOpeningApp:
         self.grasp_attempts = 0
         self.turn_attempts = 0
         self.turned = 0.0
+        self.turn_plan = self.cfg.turn_angle  # rad the unlatch turns the lever (the plan may shorten it)
         self.tilt, self.yaw = self.cfg.palm_tilt, self.cfg.palm_yaw
         self.grip_fraction = self.cfg.grip_fraction
         self.grip_center = np.asarray(self.grip_spec.grasp_region_center, float)
@@ -166,7 +167,7 @@ class DoorOpeningApp:
             self.grasp_attempts += 1
             self._let_go()
             return "close_approach" if name == "close_grasp" else "over"
-        if name == "pull" and self.turn_attempts < 1 and self.turned < self.cfg.turn_angle - self.cfg.turn_agree:
+        if name == "pull" and self.turn_attempts < 1 and self.turned < self.turn_plan - self.cfg.turn_agree:
             # the lever may not have reached its unlock angle: turn once more; a lever that was
             # turned all the way and a door that still does not move is locked: abort
             self.turn_attempts += 1
@@ -300,8 +301,11 @@ class DoorOpeningApp:
         n_poses = 3 + int(turn) + len(arc)
         c0 = np.asarray(self.grip_spec.grasp_region_center, float)
         half = np.asarray(self.grip_spec.grasp_region_half_extents, float)
-        for frac, depth, tilt, yaw in itertools.product(cfg.plan_grip_fractions, cfg.plan_finger_depths,
-                                                        cfg.plan_tilts, cfg.plan_yaws):
+        postures = self.robot.profile.postures
+        seeds = [start] + [{**start, **{j: v for j, v in postures[name].items() if j in joints}}
+                           for name in cfg.plan_seed_postures if name in postures]
+        for seed, frac, depth, tilt, yaw in itertools.product(seeds, cfg.plan_grip_fractions, cfg.plan_finger_depths,
+                                                              cfg.plan_tilts, cfg.plan_yaws):
             # the grip may sit further out along the fingers, within the hand's grasp region
             c = c0 + np.array([min(depth, half[0] * 0.8), 0.0, 0.0])
             T_g = d.grasp_pose(frac, tilt, c, yaw)
@@ -309,35 +313,47 @@ class DoorOpeningApp:
             if min(self._clearance(T_over), self._clearance(T_g)) < cfg.finger_clearance:
                 continue
             T_pre = DoorGeometry.offset_pose(T_over, toward=d.normal, distance=back)
-            T_turn = d.turn(cfg.turn_angle) @ T_g
+            # the turned lever: the full turn, else the largest shorter one in reach (a lever that
+            # unlatches early still opens; one that needs more tells at the tug)
+            turns = [[d.turn(a) @ T_g for a in (cfg.turn_angle, *cfg.plan_short_turns)]] if turn else []
             # the pull holds the lever back at rest once the latch is clear (see _phase_pull)
-            poses = [T_pre, T_over, T_g] + ([T_turn] if turn else []) + [d.swing(a, self.hinge_radius) @ T_g
-                                                                         for a in arc]
-            ik.set(start)
-            sols, reached, worst = [], 0, 0.0
-            for T in poses:
-                ik.reach(tip, joints, T, rot_weight=1.0, iterations=150)
-                pe, oe = pose_error(ik.T_base(tip), T)
-                if pe > 0.004 or oe > math.radians(3):
+            poses = [[T_pre], [T_over], [T_g]] + turns + [[d.swing(a, self.hinge_radius) @ T_g] for a in arc]
+            ik.set(seed)
+            sols, reached, worst, turned = [], 0, 0.0, 0.0
+            for options in poses:
+                for k, T in enumerate(options):
+                    if k:  # a shorter turn starts again from the grasp
+                        ik.set(sols[-1])
+                    ik.reach(tip, joints, T, rot_weight=1.0, iterations=150)
+                    pe, oe = pose_error(ik.T_base(tip), T)
+                    if pe <= 0.004 and oe <= math.radians(3):
+                        break
+                else:
                     break
+                if len(options) > 1:
+                    turned = (cfg.turn_angle, *cfg.plan_short_turns)[k]
                 sols.append(ik.positions(joints))
                 reached += 1
                 worst = max(worst, pe + 0.01 * oe)
-            key = (reached, -worst)
+            key = (reached, turned, -worst)
             if best is None or key > best[0]:
                 best = (key, frac, c, tilt, yaw, sols)
-            if reached == n_poses:
+            if reached == n_poses and turned == (cfg.turn_angle if turn else 0.0):
                 break
         if best is None:
             raise PhaseError(f"the open hand cannot fit between the grip and the door "
                              f"(stand-off {100 * d.standoff:.1f} cm) in any planned orientation")
-        (reached, _), self.grip_fraction, self.grip_center, self.tilt, self.yaw, sols = best
+        (reached, turned, _), self.grip_fraction, self.grip_center, self.tilt, self.yaw, sols = best
+        if turn:
+            self.turn_plan = turned or self.cfg.turn_angle
         if reached < 3:
             raise PhaseError(f"no hand orientation reaches the grip (best: {reached} of the first poses)")
         self.q_plan = sols
+        short = (f", the lever turned {math.degrees(self.turn_plan):.0f} deg (the full turn is out of reach)"
+                 if turn and turned and self.turn_plan < self.cfg.turn_angle else "")
         return (f"grip at {self.grip_fraction:.2f} of the lever, {100 * self.grip_center[0]:.1f} cm along the "
                 f"fingers, hand tilt {math.degrees(self.tilt):.0f} deg, "
-                f"yaw {math.degrees(self.yaw):.0f} deg: {reached} of {n_poses} task poses reachable")
+                f"yaw {math.degrees(self.yaw):.0f} deg: {reached} of {n_poses} task poses reachable{short}")
 
     def _over_pose(self, door: DoorGeometry) -> np.ndarray:
         return DoorGeometry.offset_pose(self._grasp_pose(door), palm_out=self.cfg.over_height)
@@ -476,7 +492,7 @@ class DoorOpeningApp:
         return f"holding at aperture {self.hand.aperture():.2f}"
 
     def _phase_unlatch(self) -> str:
-        angle = self.cfg.turn_angle
+        angle = self.turn_plan
         T0 = self._loop().sync()
         d, T = self.door, self.cfg.turn_time_s
         self._posture_toward(d.turn(angle) @ T0)
@@ -502,6 +518,12 @@ class DoorOpeningApp:
             raise PhaseError(f"the lever turned only {math.degrees(turned):.0f} of {math.degrees(angle):.0f} deg "
                               f"({source})", retry=True)
         return f"lever turned {math.degrees(turned):.0f} deg ({source})"
+
+    def _latched_why(self) -> str:
+        if self.turn_plan < self.cfg.turn_angle - 1e-9:
+            return (f"still latched or locked (the lever could be turned only {math.degrees(self.turn_plan):.0f} "
+                    f"of {math.degrees(self.cfg.turn_angle):.0f} deg: the rest is out of the arm's reach)")
+        return "still latched or locked"
 
     def _phase_pull(self) -> str:
         return self._swing(self.cfg.open_angle, opening=True)
@@ -551,7 +573,7 @@ class DoorOpeningApp:
                 angle = self._read_door(meter)
                 if angle < cfg.tug_min_angle:
                     raise PhaseError(f"the door did not move after a {100 * cfg.tug_distance:.0f} cm tug "
-                                      f"(panel at {math.degrees(angle):.1f} deg): still latched or locked",
+                                      f"(panel at {math.degrees(angle):.1f} deg): {self._latched_why()}",
                                       retry=True)
             if opening and tugged and not unturned and max(angle, held) >= cfg.unturn_after:
                 # well past the latch's re-engage zone: let the lever back to rest for the wrist's sake
@@ -584,7 +606,7 @@ class DoorOpeningApp:
                 loop.wbc.config.max_linear_speed = speed0
                 if not tugged:
                     raise PhaseError(f"the door did not move under a pull (panel at {math.degrees(angle):.1f} deg): "
-                                     f"still latched or locked", retry=True)
+                                     f"{self._latched_why()}", retry=True)
                 raise PhaseError(f"the door stopped at {math.degrees(angle):.1f} deg "
                                   f"({'stalled' if now - best_t > cfg.pull_stall_s else 'timed out'}), "
                                   f"target {math.degrees(target):.0f} deg")

@@ -43,6 +43,10 @@ class DoorAppConfig:
     plan_grip_fractions: tuple[float, ...] = (0.72, 0.88, 0.55)  # tried in order, the next only if needed
     plan_finger_depths: tuple[float, ...] = (0.0, 0.024)  # m the grip sits further out along the fingers
     plan_arc: tuple[float, ...] = (0.15, 0.3, 0.39)  # door angles checked along the pull
+    # the profile's postures the plan's IK may also start from (beside "ready"), tried only when
+    # no candidate from "ready" reaches the whole task: another IK branch may (absent ones are skipped)
+    plan_seed_postures: tuple[str, ...] = ("ready_elbow_out",)
+    plan_short_turns: tuple[float, ...] = (42 * DEG, 36 * DEG, 30 * DEG)  # tried when turn_angle is out of reach
     over_height: float = 0.05  # m, the palm above the grip before it closes (2017: ~2.5 cm + margin)
     pregrasp_back: float = 0.10  # m toward the robot from "over the handle"
     pbvs_tolerance_m: float = 0.003

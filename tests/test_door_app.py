@@ -27,6 +27,19 @@ def door() -> DoorSpec:
                     robot=RobotPlacement(forward=0.4608, lateral=0.0199, yaw=-0.0306), seed=109).validate()
 
 
+def left_door() -> DoorSpec:
+    """A hinge on the robot's left, whose lever the right hand cannot turn the full 50 deg (door 106 of
+    ``romeo eval door --seed 0``); its latch gives at 32 deg."""
+    return DoorSpec(width=0.7167776571256709, thickness=0.03868352763672787, hinge_side="left",
+                    hinge_damping=0.32432113258099743, hinge_friction=0.3539321595811037,
+                    latch=LatchSpec(unlock_angle=0.5595055466431736),
+                    handle=HandleSpec(height=0.9719634432098908, inset=0.07120209896790665,
+                                      lever_length=0.1435281062155814, grip_diameter=0.015413257954995001,
+                                      standoff=0.0698015620133639),
+                    robot=RobotPlacement(forward=0.419791196907583, lateral=0.23536956647362767,
+                                         yaw=-0.30504790338514576), seed=967279043).validate()
+
+
 def arm_rest_error(robot) -> float:
     arm = robot.right_arm
     rest = robot.profile.postures["rest"]
@@ -89,6 +102,18 @@ def test_opens_a_door_end_to_end_judged_by_ground_truth():
         # the app's door angle is its own perception of the panel: within 1.5 deg of the hinge
         assert abs(res.door_angle_rad - gt.hinge_angle()) < math.radians(1.5)
         assert res.sim_time_s < 40
+
+
+def test_a_lever_the_arm_cannot_turn_all_the_way_is_turned_as_far_as_it_reaches_and_the_door_opens():
+    with open_robot("pybullet", world=left_door(), seed=967279043) as robot:
+        res = DoorOpeningApp(robot).run()
+        approach = next(p.detail for p in res.phases if p.name == "approach" and p.outcome == "ok")
+        unlatch = next(p.detail for p in res.phases if p.name == "unlatch" and p.outcome == "ok")
+        assert "the full turn is out of reach" in approach, approach
+        turned = float(unlatch.split("lever turned ")[1].split(" deg")[0])
+        assert 32 < turned < 45, unlatch  # past this latch's 32 deg, short of the full 50
+        assert res.success, res.one_line()
+        assert robot.ground_truth.hinge_angle() >= 0.35
 
 
 def test_hidden_handle_aborts_with_a_reason_and_the_arm_never_moves():

@@ -301,6 +301,7 @@ class DoorOpeningApp:
         n_poses = 3 + int(turn) + len(arc)
         c0 = np.asarray(self.grip_spec.grasp_region_center, float)
         half = np.asarray(self.grip_spec.grasp_region_half_extents, float)
+        turn_angles = (cfg.turn_angle, *cfg.plan_short_turns)
         postures = self.robot.profile.postures
         seeds = [start] + [{**start, **{j: v for j, v in postures[name].items() if j in joints}}
                            for name in cfg.plan_seed_postures if name in postures]
@@ -315,7 +316,7 @@ class DoorOpeningApp:
             T_pre = DoorGeometry.offset_pose(T_over, toward=d.normal, distance=back)
             # the turned lever: the full turn, else the largest shorter one in reach (a lever that
             # unlatches early still opens; one that needs more tells at the tug)
-            turns = [[d.turn(a) @ T_g for a in (cfg.turn_angle, *cfg.plan_short_turns)]] if turn else []
+            turns = [[d.turn(a) @ T_g for a in turn_angles]] if turn else []
             # the pull holds the lever back at rest once the latch is clear (see _phase_pull)
             poses = [[T_pre], [T_over], [T_g]] + turns + [[d.swing(a, self.hinge_radius) @ T_g] for a in arc]
             ik.set(seed)
@@ -331,7 +332,7 @@ class DoorOpeningApp:
                 else:
                     break
                 if len(options) > 1:
-                    turned = (cfg.turn_angle, *cfg.plan_short_turns)[k]
+                    turned = turn_angles[k]
                 sols.append(ik.positions(joints))
                 reached += 1
                 worst = max(worst, pe + 0.01 * oe)

@@ -116,6 +116,25 @@ def test_a_lever_the_arm_cannot_turn_all_the_way_is_turned_as_far_as_it_reaches_
         assert robot.ground_truth.hinge_angle() >= 0.35
 
 
+def test_a_lever_the_arm_cannot_turn_at_all_is_refused_before_the_arm_moves():
+    # door 28 of ``romeo eval door --seed 0``: a left hinge, a short lever close to the door
+    spec = DoorSpec(width=0.8521532740362417, thickness=0.04379781120935357, hinge_side="left",
+                    hinge_damping=0.3408696890298888, hinge_friction=0.2234039419435978,
+                    latch=LatchSpec(unlock_angle=0.6996737356121455),
+                    handle=HandleSpec(height=1.0035581666180897, inset=0.06481664487303979,
+                                      lever_length=0.09422755185340122, grip_diameter=0.024765032767546907,
+                                      standoff=0.039608329936483666),
+                    robot=RobotPlacement(forward=0.3938410763106909, lateral=0.24826199427759724,
+                                         yaw=-0.325378905794531), seed=112342719).validate()
+    with open_robot("pybullet", world=spec, seed=112342719) as robot:
+        q0 = robot.right_arm.state().position
+        res = DoorOpeningApp(robot).run()
+        assert res.failed_phase == "approach" and "can turn the lever" in res.failure_reason, res.one_line()
+        # the arm never set off for the door (an approach moves joints by a radian; this is the abort's settling)
+        assert np.max(np.abs(robot.right_arm.state().position - q0)) < 0.05
+        assert not robot.ground_truth.grasped()
+
+
 def test_hidden_handle_aborts_with_a_reason_and_the_arm_never_moves():
     spec = door()
     spec.handle = replace(spec.handle, kind="none")

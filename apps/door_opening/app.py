@@ -349,6 +349,11 @@ class DoorOpeningApp:
             self.turn_plan = turned or self.cfg.turn_angle
         if reached < 3:
             raise PhaseError(f"no hand orientation reaches the grip (best: {reached} of the first poses)")
+        if turn and reached == 3:
+            # never grasp a lever the arm cannot turn: the QP would swing the arm through another
+            # configuration while the hand holds the handle, and the turn would fail anyway
+            raise PhaseError(f"the grip is in reach but no planned orientation can turn the lever "
+                             f"(not even {math.degrees(min(turn_angles)):.0f} deg)")
         self.q_plan = sols
         short = (f", the lever turned {math.degrees(self.turn_plan):.0f} deg (the full turn is out of reach)"
                  if turn and turned and self.turn_plan < self.cfg.turn_angle else "")

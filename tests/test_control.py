@@ -319,3 +319,32 @@ def test_what_blocked_a_step_is_found_when_asked_and_asking_changes_nothing():
     assert ra.position_error > 0.05
     assert any(s.startswith("self-collision") for s in seen), seen
     assert any(s.startswith("self-collision") for s in rb.limiting), rb.limiting
+
+
+def test_ik_reaches_a_reachable_pose_and_gives_up_early_on_an_unreachable_one(monkeypatch):
+    from romeo_sdk.control.ik import KinematicIK
+
+    arm = PROFILE.arms["right_arm"]
+    joints = list(arm.joints) + list(arm.whole_body_joints)
+    solver = KinematicIK(MODEL)
+    ready = PROFILE.postures["ready"]
+    # a pose the arm itself reached from another configuration is reachable
+    solver.set({j: ready.get(j, 0.0) + 0.3 for j in joints})
+    T_goal = solver.T_base(arm.tip_frame)
+    solver.set(ready)
+    assert solver.reach(arm.tip_frame, joints, T_goal, rot_weight=1.0, iterations=300) < 1e-3
+    assert pose_error(solver.T_base(arm.tip_frame), T_goal)[1] < 2e-3
+    # 2 m away is not: the solve stalls against the limits and stops well before its budget
+    far = T_goal.copy()
+    far[:3, 3] += [2.0, 0.0, 0.0]
+    calls = {"n": 0}
+    fk = solver.T_base
+
+    def counted(frame):
+        calls["n"] += 1
+        return fk(frame)
+
+    monkeypatch.setattr(solver, "T_base", counted)
+    err = solver.reach(arm.tip_frame, joints, far, rot_weight=1.0, iterations=300)
+    assert err > 1.0
+    assert calls["n"] < 150, calls  # without the stall exit: all 300 iterations

@@ -14,6 +14,9 @@ import numpy as np
 
 from romeo_sdk.model import KinematicModel
 
+STALL_WINDOW = 20  # iterations over which the weighted error must fall ...
+STALL_GAIN = 1e-4  # ... by this much (m, or rad times the rotation weight), or the solve stops
+
 
 class KinematicIK:
     def __init__(self, model: KinematicModel, margin: float = 0.03) -> None:
@@ -60,12 +63,17 @@ class KinematicIK:
                 lo[k], hi[k] = max(lo[k], self.bounds[n][0]), min(hi[k], self.bounds[n][1])
                 hi[k] = max(hi[k], lo[k])
         W = np.diag([1, 1, 1, rot_weight, rot_weight, rot_weight])
+        window: list[float] = []
         for _ in range(iterations):
             T = self.T_base(frame)
             e_p = T_target[:3, 3] - T[:3, 3]
             e_r = pin.log3(T_target[:3, :3] @ T[:3, :3].T)
             e = W @ np.concatenate([e_p, e_r])
             if np.linalg.norm(e_p) < 1e-3 and np.linalg.norm(e_r) * rot_weight < 1e-3:
+                break
+            # stalled against the joint limits (an unreachable target): more iterations only cost time
+            window.append(float(np.linalg.norm(e)))
+            if len(window) > STALL_WINDOW and window[-STALL_WINDOW - 1] - window[-1] < STALL_GAIN:
                 break
             J = W @ self._jacobian(frame, idx)
             dq = J.T @ np.linalg.solve(J @ J.T + 1e-3 * np.eye(6), e)

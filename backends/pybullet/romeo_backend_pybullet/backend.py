@@ -7,7 +7,10 @@ meshes), fixed-base, lifted so its sole touches the floor, placed relative to
 the handle as the DoorSpec says. A joint commanded to move runs a position
 servo whose target advances at the commanded rate (it tracks the rate, holds
 against gravity, never sprints); a joint commanded to 0 holds where it
-stopped; every other joint holds the rest posture.
+stopped; every other joint holds the rest posture. The finger servos are
+stiffer than the arm's: nothing stops the fingers on a held grip (see below),
+and at the arm's gain they flapped by +-0.1 of the aperture the app's grasp
+check reads while the arm swung the hand about.
 
 Grasp rule. When the hand is commanded below ``GRASP_CLOSE`` aperture and the
 point of the handle's grip segment nearest to the profile's grasp region lies
@@ -53,6 +56,7 @@ GRIP_FORCE = 120.0  # N, max force of the grasp constraint
 POSITION_GAIN = 0.3
 SERVO_LEAD = 0.005  # rad a velocity-driven servo target may run ahead of its joint
 MIN_MOTOR_FORCE = 2.0  # N m, for joints whose URDF effort is 0 (fingers)
+FINGER_GAIN = 1.0  # position gain of the finger servos (see the module docstring)
 INERTIA_RADIUS = 0.02  # m, smallest radius of gyration a robot link is simulated with
 RENDER_NEAR_FAR = 0.05  # the render near plane; the sensor's min range clips later
 DEFAULT_LIGHT = {"direction": (1.0, -0.6, 2.0), "ambient": 0.6, "diffuse": 0.35, "specular": 0.05}
@@ -345,7 +349,7 @@ class PyBulletHardware(Hardware):
         because the target is never more than the commanded motion ahead.
         """
         p, dt = self.p, self.dt
-        moved_idx, moved_q, moved_v, moved_f = [], [], [], []
+        moved_idx, moved_q, moved_v, moved_f, moved_g = [], [], [], [], []
         moving = [(n, v) for n, v in self.v_cmd.items() if v != 0.0]
         if moving:
             states = p.getJointStates(self.robot, [self.joint_index[n] for n, _ in moving])
@@ -360,6 +364,7 @@ class PyBulletHardware(Hardware):
                 moved_q.append(self.q_target[n])
                 moved_v.append(v)
                 moved_f.append(self.effort[n])
+                moved_g.append(POSITION_GAIN)
         for j, h in self.hand_state.items():
             goal = self.hand_goal[j]
             if h != goal or j in self._hand_refresh:
@@ -374,10 +379,11 @@ class PyBulletHardware(Hardware):
                     moved_q.append(mul * he + off)
                     moved_v.append(0.0)
                     moved_f.append(self.effort[m])
+                    moved_g.append(FINGER_GAIN)
         if moved_idx:
             p.setJointMotorControlArray(self.robot, moved_idx, p.POSITION_CONTROL, targetPositions=moved_q,
                                         targetVelocities=moved_v, forces=moved_f,
-                                        positionGains=[POSITION_GAIN] * len(moved_idx),
+                                        positionGains=moved_g,
                                         velocityGains=[1.0] * len(moved_idx))
 
     # ---------------------------------------------------------- interfaces

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from apps.door_opening import DoorOpeningApp
+from apps.door_opening.config import DoorAppConfig
 from apps.door_opening.geometry import DoorGeometry, rotation_about_line
 from romeo_sdk import open_robot
 from romeo_sdk.world.door_spec import DoorSpec, HandleSpec, LatchSpec, RobotPlacement
@@ -133,6 +134,46 @@ def test_a_lever_the_arm_cannot_turn_at_all_is_refused_before_the_arm_moves():
         # the arm never set off for the door (an approach moves joints by a radian; this is the abort's settling)
         assert np.max(np.abs(robot.right_arm.state().position - q0)) < 0.05
         assert not robot.ground_truth.grasped()
+
+
+def test_a_lever_too_close_to_the_door_for_the_usual_hand_opens_with_the_hand_turned_over():
+    from romeo_sdk.evaluation.door_eval import door_for
+
+    spec = door_for(0, 183, [])  # door 183 of ``romeo eval door --seed 0``: stand-off 4.0 cm, hinge left
+    assert spec.handle.standoff < 0.045 and spec.hinge_side == "left"
+    flipped = DoorAppConfig(plan_flipped_tilts=tuple(math.radians(a) for a in (-105, -120, -90, -135)))
+    with open_robot("pybullet", world=spec, seed=int(spec.seed)) as robot:
+        res = DoorOpeningApp(robot).run()  # the usual hand alone: its fingers would meet the door, or miss
+        assert res.failed_phase == "approach" and "no hand orientation" in res.failure_reason, res.one_line()
+    with open_robot("pybullet", world=spec, seed=int(spec.seed)) as robot:
+        res = DoorOpeningApp(robot, flipped).run()
+        approach = next(p.detail for p in res.phases if p.name == "approach" and p.outcome == "ok")
+        tilt = float(approach.split("hand tilt ")[1].split(" deg")[0])
+        assert tilt <= -90, approach
+        assert res.success, res.one_line()
+        assert robot.ground_truth.hinge_angle() >= 0.35 and not robot.ground_truth.grasped()
+
+
+def test_a_missed_grasp_on_the_open_door_is_retried_and_the_door_closed():
+    state = {"missed": False}
+    with open_robot("pybullet", world=door(), seed=109) as robot:
+        hw = robot.hardware
+
+        def miss(phase: str) -> None:
+            if phase == "close_grasp" and not state["missed"]:
+                hw._update_grasp = lambda: None  # the first close closes on nothing (mock fault)
+                state["missed"] = True
+            elif state["missed"] and phase == "close_approach":
+                hw.__dict__.pop("_update_grasp", None)
+
+        res = DoorOpeningApp(robot, on_tick=miss).run(close=True)
+        gt = robot.ground_truth
+        retries = [p.name for p in res.phases if p.outcome == "retry"]
+        assert retries == ["close_grasp"], res.one_line()
+        # the retry plans on the handle where the door is, not swung a second time
+        assert res.close_success, res.one_line()
+        assert gt.hinge_angle() < 0.05 and gt.latched()
+        assert not gt.grasped()
 
 
 def test_hidden_handle_aborts_with_a_reason_and_the_arm_never_moves():

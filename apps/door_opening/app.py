@@ -95,6 +95,7 @@ class DoorOpeningApp:
         self.grip_fraction = self.cfg.grip_fraction
         self.grip_center = np.asarray(self.grip_spec.grasp_region_center, float)
         self.q_plan: list[dict[str, float]] = []
+        self.closed_door: DoorGeometry | None = None  # the handle as perceived on the closed door (for --close)
         self.ik = KinematicIK(robot.model, margin=self.cfg.plan_margin)
 
     # ============================================================ running
@@ -295,7 +296,7 @@ class DoorOpeningApp:
         start = {**dict(zip(st.names, st.position, strict=True)), **self._posture("ready")}
         tip = self._loop().wbc.arm.tip_frame
         joints = self.arm.joint_names
-        best = None
+        best, family_of_best = None, 0
         arc = cfg.plan_arc if arc is None else arc
         back = cfg.pregrasp_back if back is None else back
         n_poses = 3 + int(turn) + len(arc)
@@ -305,10 +306,17 @@ class DoorOpeningApp:
         postures = self.robot.profile.postures
         seeds = [start] + [{**start, **{j: v for j, v in postures[name].items() if j in joints}}
                            for name in cfg.plan_seed_postures if name in postures]
-        for seed, frac, depth, tilt, yaw in itertools.product(seeds, cfg.plan_grip_fractions, cfg.plan_finger_depths,
-                                                              cfg.plan_tilts, cfg.plan_yaws):
-            # the grip may sit further out along the fingers, within the hand's grasp region
-            c = c0 + np.array([min(depth, half[0] * 0.8), 0.0, 0.0])
+        # the usual hand (fingers into the door) from every seed first, then the hand turned over
+        families = [((0.0,), cfg.plan_tilts, cfg.plan_yaws),
+                    (cfg.plan_flipped_palm_gaps, cfg.plan_flipped_tilts, cfg.plan_flipped_yaws)]
+        candidates = ((k, seed, frac, depth, gap, tilt, yaw) for k, (gaps, tilts, yaws) in enumerate(families)
+                      for seed, frac, depth, gap, tilt, yaw in itertools.product(
+                          seeds, cfg.plan_grip_fractions, cfg.plan_finger_depths, gaps, tilts, yaws))
+        for family, seed, frac, depth, gap, tilt, yaw in candidates:
+            if family and family_of_best == 0 and best is not None and best[0][0] == n_poses:
+                break  # the usual hand reaches the whole task (if with a shorter turn): keep it
+            # the grip may sit further out along the fingers and from the palm, within the grasp region
+            c = c0 + np.array([min(depth, half[0] * 0.8), min(gap, half[1] * 0.8), 0.0])
             T_g = d.grasp_pose(frac, tilt, c, yaw)
             T_over = DoorGeometry.offset_pose(T_g, palm_out=cfg.over_height)
             if min(self._clearance(T_over), self._clearance(T_g)) < cfg.finger_clearance:
@@ -318,7 +326,7 @@ class DoorOpeningApp:
             # unlatches early still opens; one that needs more tells at the tug)
             turns = [[d.turn(a) @ T_g for a in turn_angles]] if turn else []
             # the pull holds the lever back at rest once the latch is clear (see _phase_pull)
-            poses = [[T_pre], [T_over], [T_g]] + turns + [[d.swing(a, self.hinge_radius) @ T_g] for a in arc]
+            poses = [[T_pre], [T_over], [T_g], *turns, *[[d.swing(a, self.hinge_radius) @ T_g] for a in arc]]
             ik.set(seed)
             sols, reached, worst, turned = [], 0, 0.0, 0.0
             for options in poses:
@@ -338,7 +346,7 @@ class DoorOpeningApp:
                 worst = max(worst, pe + 0.01 * oe)
             key = (reached, turned, -worst)
             if best is None or key > best[0]:
-                best = (key, frac, c, tilt, yaw, sols)
+                best, family_of_best = (key, frac, c, tilt, yaw, sols), family
             if reached == n_poses and turned == (cfg.turn_angle if turn else 0.0):
                 break
         if best is None:
@@ -648,26 +656,42 @@ class DoorOpeningApp:
     def _posture_for_arc(self, delta: float) -> float:
         """Plan (IK) the held hand swung by up to ``delta`` more; that configuration draws the QP.
 
-        Returns how much of ``delta`` the IK reaches (steps of 0.05 rad until one
-        misses by more than 4 mm or 3 deg): what the arm can follow of the arc.
+        The walk goes in steps of 0.05 rad; a step that misses by more than 4 mm
+        or 3 deg is halved, twice, before the walk stops (the edge of the reach
+        lies within it). Returns how much of ``delta`` it reaches: what the arm
+        can follow of the arc.
         """
         loop = self._loop()
         T_now = loop.sync()
         st = self.arm.state()
-        self.ik.set(dict(zip(st.names, st.position, strict=True)))
+        now = dict(zip(st.names, st.position, strict=True))
         tip = loop.wbc.arm.tip_frame
+        joints = self.arm.joint_names
         steps = max(1, math.ceil(abs(delta) / 0.05))
-        reached, q_ref = 0.0, self.ik.positions(self.arm.joint_names)
-        for k in range(1, steps + 1):
-            T = self.door.swing(delta * k / steps, self.hinge_radius) @ T_now
-            self.ik.reach(tip, self.arm.joint_names, T, rot_weight=1.0, iterations=100)
-            pe, oe = pose_error(self.ik.T_base(tip), T)
-            if pe > 0.004 or oe > math.radians(3):
+        best, q_ref = -1.0, now
+        # walk the arc from where the arm is; if that stalls short, from the plan's end-of-arc
+        # configuration too (the walk from a wrist that the lever's turn left at an odd angle can
+        # stall in a local minimum the planned configuration is clear of)
+        for seed in [now, *self.q_plan[-1:]]:
+            self.ik.set(seed)
+            q, done, step = now, 0.0, delta / steps
+            while abs(done) < abs(delta) - 1e-9 and abs(step) > abs(delta) / steps / 4 - 1e-12:
+                q_last = self.ik.positions(joints)
+                T = self.door.swing(done + step, self.hinge_radius) @ T_now
+                self.ik.reach(tip, joints, T, rot_weight=1.0, iterations=100)
+                pe, oe = pose_error(self.ik.T_base(tip), T)
+                if pe <= 0.004 and oe <= math.radians(3):
+                    done, q = done + step, self.ik.positions(joints)
+                else:
+                    self.ik.set(q_last)
+                    step /= 2
+            if abs(done) > best + 1e-6:
+                best, q_ref = abs(done), q
+            if abs(done) >= abs(delta) - 1e-9:
                 break
-            reached, q_ref = delta * k / steps, self.ik.positions(self.arm.joint_names)
         loop.wbc.reset_posture(q_ref)
         loop.wbc.set_posture_weight(self.cfg.arc_posture_weight)
-        return abs(reached)
+        return best
 
     def _straight_off(self, offsets: list[np.ndarray], what: str) -> None:
         """Move the hand by the first offset it can make (at least half of), in a straight line."""
@@ -883,8 +907,15 @@ class DoorOpeningApp:
 
     def _phase_close_approach(self) -> str:
         """The handle where the pull left it; a new plan for grasping it there and pushing it shut."""
-        if not hasattr(self, "closed_door"):
+        if self.closed_door is None:
             self.closed_door = self.door
+        # the handle is placed from the closed door every time (a retry must not swing it twice),
+        # at the door's angle measured now: a grasp that missed may have nudged the door
+        self.door = self.closed_door
+        try:
+            self._read_door(DoorAngleMeter(self.door))
+        except PhaseError:
+            pass  # the panel is hidden: the angle the door was let go at stands
         self.door = self._open_door()
         angle = self.door_angle or 0.0
         plan = self._plan(arc=(-0.5 * angle, -angle), turn=False, back=self.cfg.close_pregrasp_back)

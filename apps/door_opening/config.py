@@ -42,6 +42,16 @@ class DoorAppConfig:
     plan_yaws: tuple[float, ...] = (5 * DEG, -10 * DEG, 20 * DEG, -25 * DEG, 35 * DEG, -40 * DEG)
     plan_grip_fractions: tuple[float, ...] = (0.72, 0.88, 0.55)  # tried in order, the next only if needed
     plan_finger_depths: tuple[float, ...] = (0.0, 0.024)  # m the grip sits further out along the fingers
+    # the hand turned over (yaw ~180 deg about the palm normal) in front of the lever, palm toward the
+    # door, fingers curling round the grip from below: a grasp for levers too close to the door for
+    # fingers pointing into it (stand-offs under ~4.5 cm, the DoorGym meshes), tried only when no
+    # candidate above reaches the whole task; the grip may sit further out from the palm. Off by
+    # default (no tilts): on 200 doors it opened 5 more, but its pulls work the wrist at its roll and
+    # pitch limits, and the door pushed a joint past its URDF limit in 54 of them. Enable with
+    # plan_flipped_tilts = (-105, -120, -90, -135) deg.
+    plan_flipped_tilts: tuple[float, ...] = ()
+    plan_flipped_yaws: tuple[float, ...] = (180 * DEG, 165 * DEG, 195 * DEG, 150 * DEG, 210 * DEG)
+    plan_flipped_palm_gaps: tuple[float, ...] = (0.01, 0.0)  # m, within the grasp region (1 cm to its edge)
     plan_arc: tuple[float, ...] = (0.15, 0.3, 0.39)  # door angles checked along the pull
     # the profile's postures the plan's IK may also start from (beside "ready"), tried only when
     # no candidate from "ready" reaches the whole task: another IK branch may (absent ones are skipped)

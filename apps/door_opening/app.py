@@ -920,7 +920,15 @@ class DoorOpeningApp:
         angle = self.door_angle or 0.0
         plan = self._plan(arc=(-0.5 * angle, -angle), turn=False, back=self.cfg.close_pregrasp_back)
         self.hand.set_aperture(self.grip_spec.preshape_aperture)
-        self._ik_move(self._pregrasp_pose(self.door, self.cfg.close_pregrasp_back), "pre-grasp pose on the open door")
+        T_pre = self._pregrasp_pose(self.door, self.cfg.close_pregrasp_back)
+        st = self.arm.state()
+        q_now = dict(zip(st.names, st.position, strict=True))
+        # the planned pre-grasp configuration, in joint space, where that way clears the open panel
+        # (an IK from the arm at rest often stalls short of it); else the IK's own way
+        if self._path_clear(q_now, self.q_plan[0]) and drive_to(self.arm, self.clock, self.q_plan[0],
+                                                                  timeout=5.0, tolerance=0.02):
+            self._tick()
+        self._ik_move(T_pre, "pre-grasp pose on the open door")
         self._ik_move(self._over_pose(self.door), "over the handle of the open door")
         return plan
 

@@ -925,8 +925,8 @@ class DoorOpeningApp:
         q_now = dict(zip(st.names, st.position, strict=True))
         # the planned pre-grasp configuration, in joint space, where that way clears the open panel
         # (an IK from the arm at rest often stalls short of it); else the IK's own way
-        if self._path_clear(q_now, self.q_plan[0]) and drive_to(self.arm, self.clock, self.q_plan[0],
-                                                                  timeout=5.0, tolerance=0.02):
+        if self._path_clear(q_now, self.q_plan[0]):
+            drive_to(self.arm, self.clock, self.q_plan[0], timeout=5.0, tolerance=0.02)
             self._tick()
         self._ik_move(T_pre, "pre-grasp pose on the open door")
         self._ik_move(self._over_pose(self.door), "over the handle of the open door")

@@ -14,6 +14,7 @@ from apps.door_opening import DoorOpeningApp
 from apps.door_opening.config import DoorAppConfig
 from apps.door_opening.geometry import DoorGeometry, rotation_about_line
 from romeo_sdk import open_robot
+from romeo_sdk.evaluation.door_eval import door_for
 from romeo_sdk.world.door_spec import DoorSpec, HandleSpec, LatchSpec, RobotPlacement
 
 REPO = Path(__file__).resolve().parents[1]
@@ -31,14 +32,7 @@ def door() -> DoorSpec:
 def left_door() -> DoorSpec:
     """A hinge on the robot's left, whose lever the right hand cannot turn the full 50 deg (door 106 of
     ``romeo eval door --seed 0``); its latch gives at 32 deg."""
-    return DoorSpec(width=0.7167776571256709, thickness=0.03868352763672787, hinge_side="left",
-                    hinge_damping=0.32432113258099743, hinge_friction=0.3539321595811037,
-                    latch=LatchSpec(unlock_angle=0.5595055466431736),
-                    handle=HandleSpec(height=0.9719634432098908, inset=0.07120209896790665,
-                                      lever_length=0.1435281062155814, grip_diameter=0.015413257954995001,
-                                      standoff=0.0698015620133639),
-                    robot=RobotPlacement(forward=0.419791196907583, lateral=0.23536956647362767,
-                                         yaw=-0.30504790338514576), seed=967279043).validate()
+    return door_for(0, 106, [])
 
 
 def arm_rest_error(robot) -> float:
@@ -106,7 +100,8 @@ def test_opens_a_door_end_to_end_judged_by_ground_truth():
 
 
 def test_a_lever_the_arm_cannot_turn_all_the_way_is_turned_as_far_as_it_reaches_and_the_door_opens():
-    with open_robot("pybullet", world=left_door(), seed=967279043) as robot:
+    spec = left_door()
+    with open_robot("pybullet", world=spec, seed=int(spec.seed)) as robot:
         res = DoorOpeningApp(robot).run()
         approach = next(p.detail for p in res.phases if p.name == "approach" and p.outcome == "ok")
         unlatch = next(p.detail for p in res.phases if p.name == "unlatch" and p.outcome == "ok")
@@ -118,16 +113,8 @@ def test_a_lever_the_arm_cannot_turn_all_the_way_is_turned_as_far_as_it_reaches_
 
 
 def test_a_lever_the_arm_cannot_turn_at_all_is_refused_before_the_arm_moves():
-    # door 28 of ``romeo eval door --seed 0``: a left hinge, a short lever close to the door
-    spec = DoorSpec(width=0.8521532740362417, thickness=0.04379781120935357, hinge_side="left",
-                    hinge_damping=0.3408696890298888, hinge_friction=0.2234039419435978,
-                    latch=LatchSpec(unlock_angle=0.6996737356121455),
-                    handle=HandleSpec(height=1.0035581666180897, inset=0.06481664487303979,
-                                      lever_length=0.09422755185340122, grip_diameter=0.024765032767546907,
-                                      standoff=0.039608329936483666),
-                    robot=RobotPlacement(forward=0.3938410763106909, lateral=0.24826199427759724,
-                                         yaw=-0.325378905794531), seed=112342719).validate()
-    with open_robot("pybullet", world=spec, seed=112342719) as robot:
+    spec = door_for(0, 28, [])  # door 28 of ``romeo eval door --seed 0``: a left hinge, a short lever close to the door
+    with open_robot("pybullet", world=spec, seed=int(spec.seed)) as robot:
         q0 = robot.right_arm.state().position
         res = DoorOpeningApp(robot).run()
         assert res.failed_phase == "approach" and "can turn the lever" in res.failure_reason, res.one_line()
@@ -137,8 +124,6 @@ def test_a_lever_the_arm_cannot_turn_at_all_is_refused_before_the_arm_moves():
 
 
 def test_a_lever_too_close_to_the_door_for_the_usual_hand_opens_with_the_hand_turned_over():
-    from romeo_sdk.evaluation.door_eval import door_for
-
     spec = door_for(0, 183, [])  # door 183 of ``romeo eval door --seed 0``: stand-off 4.0 cm, hinge left
     assert spec.handle.standoff < 0.045 and spec.hinge_side == "left"
     flipped = DoorAppConfig(plan_flipped_tilts=tuple(math.radians(a) for a in (-105, -120, -90, -135)))

@@ -139,6 +139,19 @@ def test_a_lever_too_close_to_the_door_for_the_usual_hand_opens_with_the_hand_tu
         assert robot.ground_truth.hinge_angle() >= 0.35 and not robot.ground_truth.grasped()
 
 
+def test_after_the_retract_the_head_looks_at_the_swung_panel_before_it_measures_the_door_again():
+    # door 103 of ``romeo eval door --seed 0``: the trunk turned 40 deg with the pull, so back at rest
+    # the look posture showed only the floor, and 99 floor points read as a door at -17 deg
+    spec = door_for(0, 103, [])
+    with open_robot("pybullet", world=spec, seed=int(spec.seed)) as robot:
+        res = DoorOpeningApp(robot).run()
+        retract = next(p.detail for p in res.phases if p.name == "retract")
+        assert res.success, res.one_line()
+        assert "door still at" in retract, retract
+        measured = math.radians(float(retract.split("door still at ")[1].split(" deg")[0]))
+        assert abs(measured - robot.ground_truth.hinge_angle()) < math.radians(1.5), retract
+
+
 def test_a_missed_grasp_on_the_open_door_is_retried_and_the_door_closed():
     state = {"missed": False}
     with open_robot("pybullet", world=door(), seed=109) as robot:

@@ -42,10 +42,11 @@ from romeo_sdk.control.pbvs import PBVSConfig, servo
 from romeo_sdk.control.posture import drive_to
 from romeo_sdk.errors import RomeoError
 from romeo_sdk.geometry import pose_error
+from romeo_sdk.parts.camera import T_frame_optical
 from romeo_sdk.perception import make_localizer
 
 from .config import DoorAppConfig
-from .door_meter import DoorAngleMeter
+from .door_meter import DoorAngleMeter, DoorMeterConfig
 from .episode import EpisodeResult, PhaseError, PhaseRecord
 from .geometry import DoorGeometry, angle_between, rotation_about_line
 
@@ -392,6 +393,25 @@ class DoorOpeningApp:
         targets = {j: v for j, v in look.items() if j in self.head.joint_names}
         first = self.head.joint_names[0]
         targets[first] = targets.get(first, 0.0) + pan
+        return self._head_to(targets)
+
+    def _look_at(self, target: np.ndarray) -> str:
+        """Head turned so the camera's optical axis points at ``target`` (base frame).
+
+        The trunk turn that helped the pull also turned the camera; back at
+        rest, the look posture alone may no longer show the swung panel.
+        """
+        if self.head is None:
+            return "no head: the camera looks where it is mounted"
+        cam = next(iter(self.robot.profile.cameras.values()))
+        st, hs = self.arm.state(), self.head.state()
+        self.ik.set({**dict(zip(st.names, st.position, strict=True)),
+                     **dict(zip(hs.names, hs.position, strict=True))})
+        aimed = self.head.joint_names[:3]  # the neck and head pitch; a head roll only turns the image
+        self.ik.aim(cam.frame, T_frame_optical(cam), aimed, np.asarray(target, float))
+        return self._head_to(self.ik.positions(aimed))
+
+    def _head_to(self, targets: dict[str, float]) -> str:
         q_set = self.head.set_targets(targets, speed=0.3)
         names = list(self.head.joint_names)
         goal = np.asarray(q_set, float)  # as the safety layer clamped it
@@ -402,7 +422,7 @@ class DoorOpeningApp:
             if err < self.cfg.head_tolerance:
                 return f"head within {math.degrees(err):.1f} deg of {names[0]} {goal[0]:+.2f} rad"
             if self.clock.now() - t0 > self.cfg.head_settle_s:
-                raise PhaseError(f"the head did not reach the look posture ({math.degrees(err):.1f} deg off)")
+                raise PhaseError(f"the head did not reach its target ({math.degrees(err):.1f} deg off)")
             self.clock.sleep(0.05)
             self._tick()
 
@@ -744,8 +764,14 @@ class DoorOpeningApp:
         self.hand.set_aperture(self.cfg.release_aperture)
         self._tick()
         if self.phase == "retract":
-            # the hand is clear: the door must still be where the pull left it
+            # the hand is clear: the door must still be where the pull left it. Look at the panel
+            # beside the handle where the pull left it (the trunk that turned with the pull turned
+            # the camera too, and at rest it may see only the floor)
+            d = self.door
+            S = d.swing(self.door_angle or 0.0, self.hinge_radius)
+            beside = d.axis_point + d.toward_hinge * float(np.mean(DoorMeterConfig().u_range))
             try:
+                self._look_at(S[:3, :3] @ beside + S[:3, 3])
                 angle = self._read_door(DoorAngleMeter(self.door))
             except PhaseError as e:  # the arm at rest may hide the panel: say so, keep the settled angle
                 return (f"arm at rest; the door was not re-measured ({e.reason}); "

@@ -404,12 +404,19 @@ class DoorOpeningApp:
         if self.head is None:
             return "no head: the camera looks where it is mounted"
         cam = next(iter(self.robot.profile.cameras.values()))
-        st, hs = self.arm.state(), self.head.state()
-        self.ik.set({**dict(zip(st.names, st.position, strict=True)),
-                     **dict(zip(hs.names, hs.position, strict=True))})
+        self.ik.set({**self._arm_q(), **self._head_q()})
         aimed = self.head.joint_names[:3]  # the neck and head pitch; a head roll only turns the image
         self.ik.aim(cam.frame, T_frame_optical(cam), aimed, np.asarray(target, float))
-        return self._head_to(self.ik.positions(aimed))
+        q_head = self.ik.positions(aimed)
+        if self.door_angle:
+            # the head turned toward a door opened toward the robot must not meet its panel
+            body = tuple(self.robot.profile.whole_body.self_collision_against)
+            arm = self._arm_q()
+            now = self._panel_gaps(arm, body)
+            there = self._panel_gaps({**arm, **q_head}, body)
+            if np.any(there < np.minimum(self.cfg.body_panel_margin, now - 0.005)):
+                raise PhaseError("turning the head to the panel would bring it against the panel")
+        return self._head_to(q_head)
 
     def _head_to(self, targets: dict[str, float]) -> str:
         q_set = self.head.set_targets(targets, speed=0.3)
@@ -713,20 +720,52 @@ class DoorOpeningApp:
         loop.wbc.set_posture_weight(self.cfg.arc_posture_weight)
         return best
 
-    def _straight_off(self, offsets: list[np.ndarray], what: str) -> None:
-        """Move the hand by the first offset it can make (at least half of), in a straight line."""
+    def _straight_off(self, offsets: list[np.ndarray], what: str, step: float = 0.03) -> None:
+        """Move the hand by the first offset it can make (at least half of), along a straight line.
+
+        The line is walked in ``step`` waypoints, not left to one point-to-point
+        QP move: at the edge of the arm's reach that move wanders, and on eval
+        door 37 a finger it swung into the open panel knocked the door 4 deg
+        shut. The walk ends at the first waypoint the hand cannot reach, and
+        where the arm or the fingers would come nearer the panel than the
+        margin (or than they start, if they start nearer).
+        """
         loop = self._loop()
         last = ""
         for off in offsets:
-            T = loop.sync()
-            goal = T.copy()
-            goal[:3, 3] += off
-            rep = loop.move_to(goal, timeout=2.0, tol_pos=0.01, tol_rot=math.radians(10))
-            self._tick()
-            if rep.ok or rep.position_error < 0.5 * float(np.linalg.norm(off)):
+            T0 = loop.sync()
+            dist = float(np.linalg.norm(off))
+            floor = self._panel_floor(self._panel_gaps(self._arm_q()))
+
+            def guard(floor: np.ndarray = floor) -> str | None:
+                near = np.any(self._panel_gaps(self._arm_q()) < floor)
+                return "the arm would come nearer the open panel" if near else None
+
+            n = max(1, math.ceil(dist / step))
+            # the open hand may turn on the way (a wrist the pull left at its limits could not
+            # back off otherwise); the panel guard watches where the fingers go
+            loop.wbc.set_orientation_weight(self.cfg.retreat_orientation_weight)
+            try:
+                for k in range(1, n + 1):
+                    goal = T0.copy()
+                    goal[:3, 3] += off * (k / n)
+                    rep = loop.move_to(goal, timeout=1.0, tol_pos=0.01, tol_rot=math.pi, guard=guard)
+                    self._tick()
+                    if not rep.ok:
+                        last = rep.reason or rep.outcome
+                        break
+                else:
+                    return
+            finally:
+                loop.wbc.set_orientation_weight()
+            made = float((loop.sync()[:3, 3] - T0[:3, 3]) @ off) / max(dist, 1e-9)
+            if made >= 0.5 * dist:
                 return
-            last = rep.reason or rep.outcome
         raise PhaseError(f"{what}: {last}")
+
+    def _arm_q(self) -> dict[str, float]:
+        st = self.arm.state()
+        return dict(zip(st.names, st.position, strict=True))
 
     def _unturn(self, door_angle: float) -> None:
         """The latch is clear: let the lever back to rest, so the wrist has its range for the pull."""
@@ -800,7 +839,7 @@ class DoorOpeningApp:
         hinge = d.hinge_point(self.hinge_radius)
         u = S[:3, :3] @ -d.toward_hinge  # along the panel, hinge -> free edge
         wbc = self._loop().wbc
-        self.ik.set({**self._body_posture(), **q})
+        self.ik.set({**self._body_posture(), **self._head_q(), **q})
 
         def gap(P: np.ndarray) -> float:
             along = (P - hinge) @ u
@@ -832,8 +871,9 @@ class DoorOpeningApp:
         """
         loop = self._loop()
         body = tuple(self.robot.profile.whole_body.self_collision_against)
-        st = self.arm.state()
-        q = dict(zip(st.names, st.position, strict=True))
+        # the head as the IK model holds it at neutral, not where the look posture turned it: with
+        # the head's true pose this bound cost 4 of 55 opened doors their pull (measured)
+        q = {**self._arm_q(), **{j: 0.0 for j in (self.head.joint_names if self.head else ())}}
         base = self._panel_gaps(q, body, angle)
         # guard the links that are clear of the panel now; one already near it (a hip beside the
         # hinge) would lock the trunk for nothing
@@ -856,6 +896,18 @@ class DoorOpeningApp:
                 loop.wbc.bound_joint(j, a, b)
                 self.ik.bounds[j] = (a, b)
 
+    def _panel_floor(self, g0: np.ndarray, fingers: bool = True) -> np.ndarray:
+        """The nearest each item of ``_panel_gaps`` may come to the panel, from its gaps ``g0`` at the start.
+
+        The arm links keep the full margin; the hand and fingers, which rest
+        close beside a door opened toward the body, the smaller one; an item
+        that starts nearer may come no nearer than it starts (less 5 mm).
+        """
+        nl = len(self.robot.profile.whole_body.self_collision_links)
+        margin = np.full(len(g0), self.cfg.finger_panel_margin if fingers else 0.0)
+        margin[:nl] = self.cfg.panel_margin if fingers else 0.0
+        return np.minimum(margin, g0 - 0.005)
+
     def _path_clear(self, q0: dict[str, float], q1: dict[str, float], samples: int = 12,
                     fingers: bool = True) -> bool:
         """No checked point comes nearer the panel than the margin, or, if it starts nearer, nearer than it starts.
@@ -865,28 +917,44 @@ class DoorOpeningApp:
         """
         nl = len(self.robot.profile.whole_body.self_collision_links)
         n_items = nl + 1 if not fingers else None
-        g0 = self._panel_gaps(q0)[:n_items]
-        # the arm links keep the full margin; the hand and fingers, which rest close beside a door
-        # opened toward the body, the smaller one
-        margin = np.full(len(g0), self.cfg.finger_panel_margin if fingers else 0.0)
-        margin[:nl] = self.cfg.panel_margin if fingers else 0.0
-        floor = np.minimum(margin, g0 - 0.005)
-        return all(np.all(self._panel_gaps({n: q0[n] + (q1[n] - q0[n]) * k / samples for n in q0})[:n_items]
-                          >= floor) for k in range(1, samples + 1))
+        floor = self._panel_floor(self._panel_gaps(q0)[:n_items], fingers)
+        # a whole-body joint (the trunk) that moves swings the head and the other arm too: on eval
+        # door 105 the trunk turning back to rest brought the head against the panel
+        moved = [j for j in self._loop().wbc.arm.whole_body_joints if abs(q1[j] - q0[j]) > 1e-3]
+        body = tuple(self.robot.profile.whole_body.self_collision_against) if moved else ()
+        if body:
+            g_body = self._panel_gaps(q0, body)
+            floor_body = np.minimum(self.cfg.body_panel_margin if fingers else 0.0, g_body - 0.005)
+        for k in range(1, samples + 1):
+            q = {n: q0[n] + (q1[n] - q0[n]) * k / samples for n in q0}
+            if np.any(self._panel_gaps(q)[:n_items] < floor):
+                return False
+            if body and np.any(self._panel_gaps(q, body) < floor_body):
+                return False
+        return True
+
+    def _head_q(self) -> dict[str, float]:
+        if self.head is None:
+            return {}
+        hs = self.head.state()
+        return dict(zip(hs.names, hs.position, strict=True))
 
     def _to_rest(self) -> None:
         """Back to rest without sweeping through the open panel.
 
-        The joint-space move to rest is checked against the perceived panel;
-        if it would cross it, the hand first goes straight down, then straight
-        away from the panel, and the check is repeated from there.
+        The joint-space move to rest is checked against the perceived panel,
+        straight or through one of the configurations the app knows to be
+        good (the profile's ready postures, the plan's); if every way would
+        cross it, the hand first goes straight down, then straight away from
+        the panel, and the check is repeated from there.
         """
         rest = self._posture("rest")
         tip = self._loop().wbc.arm.tip_frame
+        route = [rest]
         for leg in range(3):
-            st = self.arm.state()
-            q = dict(zip(st.names, st.position, strict=True))
-            if self._path_clear(q, rest):
+            found = self._route(self._arm_q(), rest)
+            if found is not None:
+                route = found
                 break
             T = self._loop().sync()
             n = self.door.swing(self.door_angle or 0.0, self.hinge_radius)[:3, :3] @ self.door.normal
@@ -904,9 +972,21 @@ class DoorOpeningApp:
             st = self.arm.state()
             if not self._path_clear(dict(zip(st.names, st.position, strict=True)), rest, fingers=False):
                 raise PhaseError("no way back to rest that clears the open door; the arm holds here")
-        if not drive_to(self.arm, self.clock, rest, timeout=self.cfg.rest_timeout_s,
-                        tolerance=self.cfg.rest_tolerance):
-            raise PhaseError("the arm did not get back to rest")
+        for q_to in route:
+            if not drive_to(self.arm, self.clock, q_to, timeout=self.cfg.rest_timeout_s,
+                            tolerance=self.cfg.rest_tolerance, straight=True):
+                raise PhaseError("the arm did not get back to rest")
+
+    def _route(self, q: dict[str, float], goal: dict[str, float]) -> list[dict[str, float]] | None:
+        """Joint-space waypoints from ``q`` to ``goal`` clear of the panel: straight, or via one known configuration."""
+        if self._path_clear(q, goal):
+            return [goal]
+        vias = [self._posture(name) for name in ("ready", *self.cfg.plan_seed_postures)
+                if name in self.robot.profile.postures]
+        for via in [*vias, *reversed(self.q_plan or [])]:
+            if self._path_clear(q, via) and self._path_clear(via, goal):
+                return [via, goal]
+        return None
 
     def _back_off(self) -> None:
         """Hand off the door with kinematics only, in a straight line: away from the panel, or down.
@@ -952,7 +1032,7 @@ class DoorOpeningApp:
         # the planned pre-grasp configuration, in joint space, where that way clears the open panel
         # (an IK from the arm at rest often stalls short of it); else the IK's own way
         if self._path_clear(q_now, self.q_plan[0]):
-            drive_to(self.arm, self.clock, self.q_plan[0], timeout=5.0, tolerance=0.02)
+            drive_to(self.arm, self.clock, self.q_plan[0], timeout=5.0, tolerance=0.02, straight=True)
             self._tick()
         self._ik_move(T_pre, "pre-grasp pose on the open door")
         self._ik_move(self._over_pose(self.door), "over the handle of the open door")

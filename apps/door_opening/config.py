@@ -91,6 +91,7 @@ class DoorAppConfig:
     release_wait_s: float = 0.8
     retract_back: float = 0.10  # m away from the door before going to rest
     retract_up: float = 0.03
+    retreat_orientation_weight: float = 0.03  # the QP's orientation weight while the open hand backs off
     rest_tolerance: float = 0.03  # rad per joint
     rest_approach_height: float = 0.10  # m above the rest hand the Cartesian retract ends
     panel_margin: float = 0.02  # m the arm's hulls keep in front of the open panel on its way to rest

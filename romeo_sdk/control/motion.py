@@ -23,7 +23,7 @@ Frame = Literal["hand", "wrist", "handle", "door", "base"]
 
 @dataclass
 class MoveReport:
-    outcome: str  # reached | unreachable | infeasible | timeout | done
+    outcome: str  # reached | unreachable | infeasible | timeout | guarded | done
     duration_s: float
     position_error: float  # m, final hand pose vs the request
     orientation_error: float  # rad
@@ -74,8 +74,14 @@ class ArmLoop:
 
     # ---------------------------------------------------------------- moves
     def move_to(self, T_goal: np.ndarray, timeout: float = 5.0, tol_pos: float = 0.002,
-                tol_rot: float = math.radians(1.0), stall_s: float = 0.5) -> MoveReport:
-        """Hand to ``T_goal`` (base frame) under the QP; stops and reports if it stalls short."""
+                tol_rot: float = math.radians(1.0), stall_s: float = 0.5,
+                guard: Callable[[], str | None] | None = None) -> MoveReport:
+        """Hand to ``T_goal`` (base frame) under the QP; stops and reports if it stalls short.
+
+        ``guard`` is asked every tick, before the next command: a reason it
+        returns stops the move there (outcome ``guarded``). It lets a caller
+        keep the arm off what the QP does not model (an open door's panel).
+        """
         t0 = self.clock.now()
         best, best_t = math.inf, t0
         res = None
@@ -87,6 +93,10 @@ class ArmLoop:
             if pe <= tol_pos and oe <= tol_rot:
                 self.arm.stop()
                 return MoveReport("reached", now - t0, pe, oe)
+            why = guard() if guard is not None else None
+            if why:
+                self.arm.stop()
+                return MoveReport("guarded", now - t0, pe, oe, reason=why)
             if best == math.inf or pe + 0.1 * oe < best - max(1e-5, 0.02 * best):  # progress: 2% of what is left
                 best, best_t = pe + 0.1 * oe, now
             if now - best_t > stall_s:

@@ -23,11 +23,20 @@ def drive_to(
     tolerance: float = 0.01,
     tick: float = 0.01,
     on_tick: Callable[[float], None] | None = None,
+    straight: bool = False,
 ) -> bool:
-    """Drive the named joints to ``targets`` (rad); True once all are within ``tolerance``."""
+    """Drive the named joints to ``targets`` (rad); True once all are within ``tolerance``.
+
+    By default each joint closes its own error, saturated at its own speed
+    limit, so the path bends where some joints saturate. ``straight=True``
+    keeps the path on the straight line in joint space (where one joint would
+    exceed its limit, all are slowed in proportion): for a caller that checked
+    that line (against an open door, say) and must get the path it checked.
+    """
     idx = [arm.joint_names.index(n) for n in targets]
     goal = np.array(list(targets.values()))
     goal = np.clip(goal, arm.limits.lower[idx], arm.limits.upper[idx])
+    vmax = np.asarray(arm.limits.velocity, float)[idx]
     start = clock.now()
     reached = False
     while clock.now() - start < timeout:
@@ -38,6 +47,8 @@ def drive_to(
             break
         v = np.zeros(len(arm.joint_names))
         v[idx] = gain * err
+        if straight:
+            v[idx] /= max(1.0, float(np.max(np.abs(v[idx]) / vmax)))
         arm.command_velocities(v)
         clock.sleep(tick)
         if on_tick is not None:

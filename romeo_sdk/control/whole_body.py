@@ -251,6 +251,17 @@ class WholeBodyController:
             raise ControlError(f"posture weight must be a finite number >= 0, got {weight}")
         self.posture.configure("posture", "soft", float(weight))
 
+    def set_orientation_weight(self, weight: float | None = None) -> None:
+        """How much the hand's orientation counts against its position (``None``: the configured one).
+
+        An open hand backing off a door need not keep its orientation; held to
+        it, a wrist at its limits stops the whole retreat.
+        """
+        w = self.config.orientation_weight if weight is None else weight
+        if not (math.isfinite(w) and w >= 0):
+            raise ControlError(f"orientation weight must be a finite number >= 0, got {w}")
+        self.hand.configure("hand", "soft", self.config.position_weight, float(w))
+
     def hull_points(self, link: str) -> np.ndarray:
         """Vertices (N x 3, in the link's own frame) of the convex hull the QP keeps ``link`` out of
         collision with; empty for a link without one. For callers checking the body against the world."""

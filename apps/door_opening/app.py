@@ -41,7 +41,7 @@ from romeo_sdk.control.motion import ArmLoop
 from romeo_sdk.control.pbvs import PBVSConfig, servo
 from romeo_sdk.control.posture import drive_to
 from romeo_sdk.errors import RomeoError
-from romeo_sdk.geometry import pose_error
+from romeo_sdk.geometry import make_T, pose_error
 from romeo_sdk.parts.camera import T_frame_optical
 from romeo_sdk.perception import make_localizer
 
@@ -97,6 +97,10 @@ class DoorOpeningApp:
         self.grip_center = np.asarray(self.grip_spec.grasp_region_center, float)
         self.q_plan: list[dict[str, float]] = []
         self.closed_door: DoorGeometry | None = None  # the handle as perceived on the closed door (for --close)
+        # closing by pressing: the fist's orientation, the panel point (closed door) and how far the fist
+        # reaches past the tip toward the door; None while the close holds the handle
+        self.press: tuple[np.ndarray, np.ndarray, float] | None = None
+        self.q_press: list[dict[str, float]] = []
         self.ik = KinematicIK(robot.model, margin=self.cfg.plan_margin)
 
     # ============================================================ running
@@ -231,7 +235,23 @@ class DoorOpeningApp:
         if pe > tol[0] or oe > tol[1]:
             raise PhaseError(f"{what}: out of reach ({1000 * pe:.0f} mm, {math.degrees(oe):.0f} deg short)")
         q_goal = self.ik.positions(self.arm.joint_names)
-        if not drive_to(self.arm, self.clock, q_goal, timeout=timeout, tolerance=0.004):
+        guard = None
+        if (self.door_angle or 0.0) > 0.05 and self.closed_door is not None:
+            # beside an open door, stop before the arm or the hand would enter the perceived panel
+            door, self.door = self.door, self.closed_door
+            floor = np.minimum(0.0, self._panel_gaps(self._arm_q())) - 0.005
+            self.door = door
+
+            def guard(_t: float) -> None:
+                door, self.door = self.door, self.closed_door
+                try:
+                    inside = np.any(self._panel_gaps(self._arm_q()) < floor)
+                finally:
+                    self.door = door
+                if inside:
+                    self.arm.stop()
+                    raise PhaseError(f"{what}: the way there would enter the open panel; the arm stopped")
+        if not drive_to(self.arm, self.clock, q_goal, timeout=timeout, tolerance=0.004, on_tick=guard):
             st = self.arm.state()
             err = {n: q_goal[n] - q for n, q in zip(st.names, st.position, strict=True)}
             worst = max(err, key=lambda n: abs(err[n]))
@@ -240,7 +260,7 @@ class DoorOpeningApp:
         self._tick()
 
     def _follow(self, goal: Callable[[float], np.ndarray], duration: float, check: Callable[[], None],
-                patient: bool = False) -> None:
+                patient: bool = False, keep_up: float | None = None, max_lag: float | None = None) -> None:
         """Track a moving hand goal (one tick ahead) for ``duration`` s of path time, checking every tick.
 
         ``patient``: the path's clock runs only while the hand keeps up, so a
@@ -250,15 +270,17 @@ class DoorOpeningApp:
         own spring returns, the hand only along) the path runs on time.
         """
         loop = self._loop()
+        keep_up = self.cfg.follow_keep_up if keep_up is None else keep_up
+        max_lag = self.cfg.follow_max_lag if max_lag is None else max_lag
         s, t_end = 0.0, self.clock.now() + 3.0 * duration  # path time; a bound on the wait
         while s < duration:
             T_now = loop.sync()
             lag = float(np.linalg.norm(goal(s)[:3, 3] - T_now[:3, 3]))
-            if patient and (lag > self.cfg.follow_max_lag or self.clock.now() > t_end):
+            if patient and (lag > max_lag or self.clock.now() > t_end):
                 self.arm.stop()
                 raise PhaseError(f"the hand fell {1000 * lag:.0f} mm behind its path at {s:.1f} of "
                                  f"{duration:.1f} s", retry=True)
-            if lag < self.cfg.follow_keep_up or not patient:
+            if lag < keep_up or not patient:
                 s = min(duration, s + loop.dt)
             res = loop.wbc.step_pose(goal(s), limit_speed=False)
             if not res.ok:
@@ -1024,30 +1046,205 @@ class DoorOpeningApp:
             pass  # the panel is hidden: the angle the door was let go at stands
         self.door = self._open_door()
         angle = self.door_angle or 0.0
+        self.press = None
+        try:
+            return self._approach_grasp(angle)
+        except PhaseError as e:
+            if e.retry or not self._can_press():
+                raise
+            self._event("close_approach", "note", f"{e.reason}: the fist will press the panel shut instead")
+            self.arm.stop()
+            self.door = self.closed_door
+            try:
+                return f"{e.reason}; instead {self._approach_press(angle)}"
+            except PhaseError as e2:
+                raise PhaseError(f"{e.reason}; {e2.reason}") from None
+
+    def _approach_grasp(self, angle: float) -> str:
         plan = self._plan(arc=(-0.5 * angle, -angle), turn=False, back=self.cfg.close_pregrasp_back)
         self.hand.set_aperture(self.grip_spec.preshape_aperture)
         T_pre = self._pregrasp_pose(self.door, self.cfg.close_pregrasp_back)
-        st = self.arm.state()
-        q_now = dict(zip(st.names, st.position, strict=True))
-        # the planned pre-grasp configuration, in joint space, where that way clears the open panel
-        # (an IK from the arm at rest often stalls short of it); else the IK's own way
-        if self._path_clear(q_now, self.q_plan[0]):
-            drive_to(self.arm, self.clock, self.q_plan[0], timeout=5.0, tolerance=0.02, straight=True)
-            self._tick()
+        # the planned pre-grasp configuration, in joint space (an IK from the arm at rest often
+        # stalls short of it), by a way that clears the open panel; the panel check swings the
+        # closed door by the door's angle itself
+        open_door, self.door = self.door, self.closed_door
+        try:
+            self._drive_clear(self.q_plan[0], "pre-grasp pose on the open door")
+        finally:
+            self.door = open_door
         self._ik_move(T_pre, "pre-grasp pose on the open door")
         self._ik_move(self._over_pose(self.door), "over the handle of the open door")
         return plan
 
     def _phase_close_grasp(self) -> str:
+        if self.press is not None:
+            return "nothing to hold: the fist presses the panel"
         self._ik_move(self._over_pose(self.door), "over the handle of the open door")
         return self._phase_grasp()
 
     def _phase_push(self) -> str:
         self.door = self.closed_door
-        return self._swing(self.cfg.close_angle, opening=False)
+        if self.press is None:
+            try:
+                return self._swing(self.cfg.close_angle, opening=False)
+            except PhaseError as e:
+                # the held handle's arc left the reach short of shut: let go, press the rest
+                if not self._can_press() or (self.door_angle or 0.0) < 0.03:
+                    raise
+                self._event("push", "note", f"{e.reason}: the hand lets go and the fist presses the rest")
+                self._let_go()
+                try:
+                    self._approach_press(self.door_angle or 0.0)
+                except PhaseError as e2:
+                    raise PhaseError(f"{e.reason}; {e2.reason}") from None
+        return self._press_shut()
+
+    def _can_press(self) -> bool:
+        return bool(self.cfg.press_points) and self.grip_spec.fist_box is not None
 
     def _phase_close_release(self) -> str:
+        if self.press is not None:
+            return "nothing held"
         return self._phase_release()
+
+    # ------------------------------------------------------------ close by pressing
+    def _press_pose(self, angle: float, depth: float) -> np.ndarray:
+        """Tip pose with the fist's foremost point ``depth`` m inside the panel swung to ``angle``."""
+        R, P, front = self.press
+        d = self.closed_door
+        return d.swing(angle, self.hinge_radius) @ make_T(R, P + d.normal * (front - depth))
+
+    def _plan_press(self, angle: float) -> str:
+        """A panel point and hand orientation from which the fist reaches the open panel and follows it shut.
+
+        Like the grasp plan, each candidate is an IK walk over the whole task:
+        off the panel, on it, half way shut, shut. The handle itself is not
+        needed, so the point can sit nearer the hinge, where the open panel
+        has come less far toward the body.
+        """
+        cfg, d = self.cfg, self.closed_door
+        lo, hi = (np.asarray(c, float) for c in self.grip_spec.fist_box)
+        corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
+        tip, joints = self._loop().wbc.arm.tip_frame, self.arm.joint_names
+        start = {**self._arm_q(), **self._posture("ready")}
+        postures = self.robot.profile.postures
+        seeds = [start] + [{**start, **{j: v for j, v in postures[name].items() if j in joints}}
+                           for name in cfg.plan_seed_postures if name in postures]
+        up = d.door_up()
+        best = None
+        for (u, h), tilt, yaw, seed in itertools.product(cfg.press_points, cfg.press_tilts, cfg.press_yaws, seeds):
+            R = d.grasp_pose(0.0, tilt, np.zeros(3), yaw)[:3, :3]
+            P = d.axis_point + d.toward_hinge * u + up * h
+            front = float(np.max(corners @ R.T @ -d.normal))  # the fist's reach past the tip, into the door
+            self.press = (R, P, front)
+            poses = [self._press_pose(angle, -cfg.press_back), self._press_pose(angle, 0.0),
+                     self._press_pose(0.5 * angle, cfg.press_depth), self._press_pose(0.0, cfg.press_depth)]
+            self.ik.set(seed)
+            sols = []
+            for T in poses:
+                self.ik.reach(tip, joints, T, rot_weight=1.0, iterations=150)
+                pe, oe = pose_error(self.ik.T_base(tip), T)
+                if pe > 0.004 or oe > math.radians(3):
+                    break
+                sols.append(self.ik.positions(joints))
+            if best is None or len(sols) > len(best[0]):
+                best = (sols, (R, P, front), (u, h, tilt, yaw))
+            if len(sols) == len(poses):
+                break
+        sols, self.press, (u, h, tilt, yaw) = best
+        if len(sols) < 4:
+            self.press = None
+            raise PhaseError(f"the fist cannot press the open panel shut either (best: {len(sols)} of 4 poses)")
+        self.q_press = sols
+        return (f"the fist presses the panel {100 * u:.0f} cm toward the hinge, {100 * abs(h):.0f} cm "
+                f"{'below' if h < 0 else 'above'} the handle (tilt {math.degrees(tilt):.0f} deg, "
+                f"yaw {math.degrees(yaw):.0f} deg)")
+
+    def _approach_press(self, angle: float) -> str:
+        plan = self._plan_press(angle)
+        self.hand.set_aperture(0.0)  # a fist: nothing of the hand reaches further toward the panel
+        self._drive_clear(self.q_press[0], "the fist off the open panel")
+        self._ik_move(self._press_pose(angle, -self.cfg.press_back), "the fist off the open panel")
+        return plan
+
+    def _drive_clear(self, q_goal: dict[str, float], what: str) -> None:
+        """To ``q_goal`` in joint space by a way that keeps the margins from the open panel, if one is found.
+
+        The way is straight, or through one known configuration, or it comes
+        at the panel head-on: first to the hand held 10-20 cm further from the
+        panel (an IK solution next to ``q_goal``), then straight in.
+        """
+        n = self.door.swing(self.door_angle or 0.0, self.hinge_radius)[:3, :3] @ self.door.normal
+        route = self._route(self._arm_q(), q_goal)
+        if route is None and float(np.min(self._panel_gaps(self._arm_q()))) < 0.03:
+            # the hand at rest can lie within a few centimetres of a door opened toward the body,
+            # so that any way up and forward starts toward the panel: first straight away from it
+            for off in (n * 0.06, self.door.up * 0.12, n * 0.06):
+                try:
+                    self._straight_off([off, 0.5 * off], "away from the open panel")
+                except PhaseError:
+                    pass
+                route = self._route(self._arm_q(), q_goal)
+                if route is not None:
+                    break
+        q_now = self._arm_q()
+        if route is None:
+            tip = self._loop().wbc.arm.tip_frame
+            self.ik.set(q_goal)
+            T_goal = self.ik.T_base(tip)
+            for back in (0.10, 0.15, 0.20):
+                T_far = T_goal.copy()
+                T_far[:3, 3] += n * back
+                self.ik.set(q_goal)
+                self.ik.reach(tip, self.arm.joint_names, T_far, rot_weight=1.0, iterations=150)
+                pe, oe = pose_error(self.ik.T_base(tip), T_far)
+                if pe > 0.01 or oe > math.radians(5):
+                    continue
+                q_far = self.ik.positions(self.arm.joint_names)
+                to_far = self._route(q_now, q_far) if self._path_clear(q_far, q_goal) else None
+                if to_far is not None:
+                    route = [*to_far, q_goal]
+                    break
+        if route is None:
+            return  # no way keeps the margins: the IK's own way follows, guarded (see _ik_move)
+        for q in route:
+            drive_to(self.arm, self.clock, q, timeout=5.0, tolerance=0.02, straight=True)
+            self._tick()
+
+    def _press_shut(self) -> str:
+        """The fist onto the panel, then along its arc until the door is shut (the bolt snaps in by itself).
+
+        The path runs only while the fist keeps up with it, so a panel that
+        does not give (a door blocked behind) stops the press; it never shoves.
+        """
+        cfg = self.cfg
+        a0 = self.door_angle or 0.0
+        T_off, T_on = self._press_pose(a0, -cfg.press_back), self._press_pose(a0, 0.0)
+
+        def onto(s: float, T: float = cfg.press_back / 0.05) -> np.ndarray:
+            G = T_on.copy()
+            G[:3, 3] = T_off[:3, 3] + (T_on[:3, 3] - T_off[:3, 3]) * min(1.0, s / T)
+            return G
+
+        def nothing() -> None:
+            return None
+
+        self._follow(onto, cfg.press_back / 0.05, nothing, patient=True)
+        duration = max(a0, 0.05) / cfg.press_speed
+        stopped = ""
+        try:
+            self._follow(lambda s: self._press_pose(a0 * (1.0 - min(1.0, s / duration)), cfg.press_depth),
+                         duration, nothing, patient=True, keep_up=cfg.press_keep_up, max_lag=cfg.press_max_lag)
+        except PhaseError as e:  # the door stopped the fist: shut (on its frame), or blocked
+            stopped = e.reason
+        self.arm.stop()
+        self.clock.sleep(cfg.settle_s)
+        angle = self._read_door(DoorAngleMeter(self.closed_door))
+        if angle > 0.03:
+            raise PhaseError(f"the door stopped at {math.degrees(angle):.1f} deg under the fist"
+                             + (f" ({stopped})" if stopped else ""))
+        return f"door at {math.degrees(angle):.1f} deg, pressed shut" + (f" (the fist then held: {stopped})"
+                                                                          if stopped else "")
 
     def _phase_close_retract(self) -> str:
         return self._phase_retract()

@@ -103,6 +103,18 @@ class DoorAppConfig:
     # 11. close
     close_angle: float = -0.015  # rad: push a little past closed, onto the frame, so the bolt snaps in
     close_pregrasp_back: float = 0.04  # m; the open door's handle is close to the body
+    # 11b. where the open door's handle is out of reach, the closed hand (a fist) presses the
+    # panel shut instead: points on the door face as (toward the hinge, up) m from the handle's
+    # axis, below the lever and clear of its rose, tried in order with these hand orientations
+    press_points: tuple[tuple[float, float], ...] = ((0.10, -0.11), (0.18, -0.11), (0.04, -0.12),
+                                                     (0.26, -0.11), (0.14, -0.18), (0.22, -0.18))
+    press_tilts: tuple[float, ...] = (0.0, -20 * DEG, 20 * DEG)
+    press_yaws: tuple[float, ...] = (0.0, 15 * DEG, -15 * DEG, 30 * DEG, -30 * DEG)
+    press_back: float = 0.06  # m off the panel the fist starts from
+    press_depth: float = 0.006  # m inside the panel the fist's path lies, so that it pushes
+    press_speed: float = 0.15  # rad/s of door rotation asked for
+    press_keep_up: float = 0.02  # m: the press path advances only while the fist is this close to it
+    press_max_lag: float = 0.04  # m: further behind (a door that does not give), the press stops
     # safety of the whole episode
     move_timeout_s: float = 5.0
     follow_keep_up: float = 0.008  # m: a followed path advances only while the hand is this close to it

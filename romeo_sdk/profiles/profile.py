@@ -84,6 +84,9 @@ class GripperSpec:
     # the hand pre-shaped for a grasp, and points bounding it in the tip frame (kept clear of surfaces)
     preshape_aperture: float = 1.0
     preshape_points: tuple[tuple[float, float, float], ...] = ()
+    # the closed hand (a fist), bounded by a box in the tip frame: what presses on a surface
+    # when the hand pushes instead of holding (min corner, max corner)
+    fist_box: tuple[tuple[float, float, float], tuple[float, float, float]] | None = None
 
 
 @dataclass(frozen=True)
@@ -154,6 +157,19 @@ def _req(table: dict[str, Any], key: str, where: str) -> Any:
     return table[key]
 
 
+def _box(value: Any, where: str) -> tuple[tuple[float, float, float], tuple[float, float, float]] | None:
+    """An axis-aligned box as [[min x, y, z], [max x, y, z]], or None when the profile gives none."""
+    if value is None:
+        return None
+    try:
+        lo, hi = (tuple(float(c) for c in corner) for corner in value)
+    except (TypeError, ValueError):
+        raise ProfileError(f"profile {where}: a box is [[min x, y, z], [max x, y, z]]") from None
+    if len(lo) != 3 or len(hi) != 3 or any(a > b for a, b in zip(lo, hi, strict=True)):
+        raise ProfileError(f"profile {where}: a box is [[min x, y, z], [max x, y, z]], min <= max")
+    return lo, hi
+
+
 def parse_profile(data: dict[str, Any], source: str = "<dict>") -> RobotProfile:
     """Build a profile from parsed TOML, with errors naming the missing key."""
     try:
@@ -170,7 +186,8 @@ def parse_profile(data: dict[str, Any], source: str = "<dict>") -> RobotProfile:
                            tuple(g.get("grasp_axis", (0.0, 0.0, 1.0))),
                            float(g.get("grasp_max_angle_deg", 45.0)),
                            float(g.get("preshape_aperture", 1.0)),
-                           tuple(tuple(float(c) for c in pt) for pt in g.get("preshape_points", ())))
+                           tuple(tuple(float(c) for c in pt) for pt in g.get("preshape_points", ())),
+                           _box(g.get("fist_box"), f"{source}: grippers.{n}.fist_box"))
             for n, g in data.get("grippers", {}).items()
         }
         heads = {n: HeadSpec(n, tuple(h["joints"])) for n, h in data.get("heads", {}).items()}

@@ -198,6 +198,48 @@ def test_move_to_reaches_and_an_unreachable_target_is_reported(free_robot):
     assert np.max(np.abs(free_robot.right_arm.state().velocity)) < 0.05 and np.all(np.isfinite(v))
 
 
+def test_a_guard_that_objects_stops_the_move_where_it_is(free_robot):
+    loop = ArmLoop(free_robot)
+    T0 = loop.sync()
+    goal = T0.copy()
+    goal[:3, 3] += [0.0, 0.0, 0.15]
+    start = T0[2, 3]
+    rep = loop.move_to(goal, timeout=4.0, guard=lambda: "too high" if loop.sync()[2, 3] > start + 0.04 else None)
+    assert rep.outcome == "guarded" and rep.reason == "too high" and not rep.ok, rep
+    free_robot.clock.sleep(0.1)
+    # stopped a tick after the guard objected: nowhere near the goal 15 cm up
+    assert start + 0.04 < loop.sync()[2, 3] < start + 0.07
+    assert np.max(np.abs(free_robot.right_arm.state().velocity)) < 0.05
+
+
+def test_a_straight_joint_move_stays_on_the_line_a_saturated_one_leaves(free_robot):
+    arm, clock = free_robot.right_arm, free_robot.clock
+    names = arm.joint_names
+    q0 = arm.positions().copy()
+    # from ready: the wrist rolls 1.9 rad (speed limit 1 rad/s), the shoulder and elbow move 0.6 rad (2-3 rad/s)
+    moves = {"RWristRoll": -1.9, "RShoulderPitch": 0.6, "RElbowRoll": -0.4}
+    goal = np.array([q0[i] + moves.get(n, 0.0) for i, n in enumerate(names)])
+
+    def worst_deviation(straight: bool) -> float:
+        drive_to(arm, clock, dict(zip(names, q0, strict=True)), timeout=6.0, straight=True)
+        start = arm.positions().copy()
+        d = goal - start
+        off = []
+
+        def sample(_t: float) -> None:
+            q = arm.positions() - start
+            s = float(q @ d / (d @ d))  # progress along the line
+            off.append(float(np.max(np.abs(q - s * d))))
+
+        assert drive_to(arm, clock, dict(zip(names, goal, strict=True)), timeout=6.0, on_tick=sample,
+                        straight=straight)
+        return max(off)
+
+    # the per-joint loop saturates the wrist alone, and the shoulder and elbow arrive long before it
+    assert worst_deviation(straight=False) > 0.1
+    assert worst_deviation(straight=True) < 0.02
+
+
 @pytest.mark.parametrize("frame", ["hand", "wrist", "base"])
 def test_cartesian_moves_land_within_tolerance(free_robot, frame):
     loop = ArmLoop(free_robot)

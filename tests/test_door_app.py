@@ -152,6 +152,44 @@ def test_after_the_retract_the_head_looks_at_the_swung_panel_before_it_measures_
         assert abs(measured - robot.ground_truth.hinge_angle()) < math.radians(1.5), retract
 
 
+def test_backing_off_and_going_to_rest_leave_the_door_where_the_pull_left_it():
+    # door 37 of ``romeo eval door --seed 0``: a point-to-point retreat wandered at the edge of the
+    # reach and a finger knocked the door from 22.8 to 18.3 deg, below the 20 deg an opening needs
+    spec = door_for(0, 37, [])
+    hinge: dict[str, float] = {}
+    with open_robot("pybullet", world=spec, seed=int(spec.seed)) as robot:
+        gt = robot.ground_truth
+
+        def on_phase(name: str, event: str, detail: str) -> None:
+            if event == "ok":
+                hinge[name] = gt.hinge_angle()
+
+        res = DoorOpeningApp(robot, on_phase=on_phase).run()
+        assert res.success, res.one_line()
+        assert abs(hinge["retract"] - hinge["release"]) < math.radians(0.5), hinge
+        assert arm_rest_error(robot) < 0.05
+
+
+def test_a_push_that_runs_out_of_reach_lets_go_and_the_fist_presses_the_door_shut():
+    # door 2 of ``romeo eval door --seed 0``: the held handle can be pushed back only to ~9 deg
+    spec = door_for(0, 2, [])
+    hinge: dict[str, float] = {}
+    with open_robot("pybullet", world=spec, seed=int(spec.seed)) as robot:
+        gt = robot.ground_truth
+
+        def on_phase(name: str, event: str, detail: str) -> None:
+            hinge[f"{name} {event}"] = gt.hinge_angle()
+
+        res = DoorOpeningApp(robot, on_phase=on_phase).run(close=True)
+        push = next(p.detail for p in res.phases if p.name == "push" and p.outcome == "ok")
+        assert res.success and res.close_success, res.one_line()
+        assert "pressed shut" in push, push
+        # the approach to the open door did not knock it shut on the way
+        assert abs(hinge["close_approach ok"] - hinge["retract ok"]) < math.radians(1.0), hinge
+        assert gt.hinge_angle() < 0.05 and gt.latched() and not gt.grasped()
+        assert arm_rest_error(robot) < 0.05
+
+
 def test_a_missed_grasp_on_the_open_door_is_retried_and_the_door_closed():
     state = {"missed": False}
     with open_robot("pybullet", world=door(), seed=109) as robot:

@@ -81,3 +81,17 @@ def test_cli_reports_errors_without_traceback(tmp_path, capsys):
     assert "width" in err and "Traceback" not in err
     assert main(["snapshot", "--backend", "nosuch", "--out", str(tmp_path / "o")]) == 2
     assert "installed backends" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("box", [[[0.0, 0.0], [0.1, 0.1]], [[0.1, 0.0, 0.0], [0.0, 0.1, 0.1]], "fist"])
+def test_a_malformed_fist_box_names_the_profile_key(tmp_path, box):
+    import tomllib
+
+    from romeo_sdk.errors import ProfileError
+    from romeo_sdk.profiles.profile import PROFILE_DIR, parse_profile
+
+    data = tomllib.loads((PROFILE_DIR / "romeo.toml").read_text())
+    assert parse_profile(data).grippers["right_hand"].fist_box is not None
+    data["grippers"]["right_hand"]["fist_box"] = box
+    with pytest.raises(ProfileError, match=r"grippers\.right_hand\.fist_box"):
+        parse_profile(data, "romeo.toml")

@@ -102,15 +102,25 @@ class PyBulletGroundTruth(GroundTruth):
         return self._hw.T_base_frame(tip)
 
     def self_collisions(self) -> list[tuple[str, str]]:
+        """Touching pairs, asked of a kinematic copy of the robot in a client of its own.
+
+        Asked of the simulated robot, the queries changed the simulation:
+        the same seeded episode judged every 10 ticks diverged from one never
+        judged, and with it from run to run (the judge must only watch).
+        """
         hw = self._hw
         wb = hw.profile.whole_body
+        c, body = hw.collision_copy()
+        idx = list(hw.joint_index.values())
+        for i, st in zip(idx, hw.p.getJointStates(hw.robot, idx), strict=True):
+            c.resetJointState(body, i, st[0])
         out = []
         for a in wb.self_collision_links:
             for b in wb.self_collision_against:
                 ia, ib = hw.link_index.get(a), hw.link_index.get(b)
                 if ia is None or ib is None:
                     continue
-                if hw.p.getClosestPoints(hw.robot, hw.robot, 0.0, ia, ib):
+                if c.getClosestPoints(body, body, 0.0, ia, ib):
                     out.append((a, b))
         return out
 
@@ -193,6 +203,10 @@ class PyBulletHardware(Hardware):
                     self.bias[n] = float(np.radians(rng.uniform(-self.offset_deg, self.offset_deg)))
 
     def disconnect(self) -> None:
+        copy = getattr(self, "_collision_copy", None)
+        if copy is not None:
+            self._collision_copy = None
+            copy[0].disconnect()
         if self.p is not None:
             try:
                 self.p.disconnect()
@@ -200,9 +214,20 @@ class PyBulletHardware(Hardware):
                 self.p = None
 
     # ---------------------------------------------------------------- robot
+    def collision_copy(self):
+        """A second physics client holding the robot alone, for queries that must not touch the simulation."""
+        if self._collision_copy is None:
+            from pybullet_utils.bullet_client import BulletClient
+
+            with quiet_stdout():
+                c = BulletClient(connection_mode=self.pb.DIRECT)
+            self._collision_copy = (c, c.loadURDF(str(self._urdf), [0, 0, 0], useFixedBase=True))
+        return self._collision_copy
+
     def _load_robot(self) -> None:
         p = self.p
-        urdf = render_urdf(self.model.urdf_path, self.model.package_dir)
+        urdf = self._urdf = render_urdf(self.model.urdf_path, self.model.package_dir)
+        self._collision_copy = None
         self.robot = p.loadURDF(str(urdf), [0, 0, 0], useFixedBase=True,
                                 flags=p.URDF_ENABLE_CACHED_GRAPHICS_SHAPES)
         self.joint_index: dict[str, int] = {}

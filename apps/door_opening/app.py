@@ -894,7 +894,7 @@ class DoorOpeningApp:
         loop = self._loop()
         body = tuple(self.robot.profile.whole_body.self_collision_against)
         # the head as the IK model holds it at neutral, not where the look posture turned it: with
-        # the head's true pose this bound cost 4 of 55 opened doors their pull (measured)
+        # the head's true pose this bound cost 3 of 55 opened doors their pull (measured)
         q = {**self._arm_q(), **{j: 0.0 for j in (self.head.joint_names if self.head else ())}}
         base = self._panel_gaps(q, body, angle)
         # guard the links that are clear of the panel now; one already near it (a hip beside the

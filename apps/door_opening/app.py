@@ -227,8 +227,7 @@ class DoorOpeningApp:
         wrist limit the way a greedy Cartesian step can, and the IK says up
         front whether the pose is reachable at all.
         """
-        st = self.arm.state()
-        self.ik.set(dict(zip(st.names, st.position, strict=True)))
+        self.ik.set(self._arm_q())
         tip = self._loop().wbc.arm.tip_frame
         self.ik.reach(tip, self.arm.joint_names, T_goal, rot_weight=rot_weight, iterations=300)
         pe, oe = pose_error(self.ik.T_base(tip), T_goal)
@@ -315,8 +314,7 @@ class DoorOpeningApp:
         """
         cfg, d = self.cfg, self.door
         ik = self.ik
-        st = self.arm.state()
-        start = {**dict(zip(st.names, st.position, strict=True)), **self._posture("ready")}
+        start = {**self._arm_q(), **self._posture("ready")}
         tip = self._loop().wbc.arm.tip_frame
         joints = self.arm.joint_names
         best, family_of_best = None, 0
@@ -696,8 +694,7 @@ class DoorOpeningApp:
     def _posture_toward(self, T_goal: np.ndarray) -> None:
         """Let the IK's configuration for ``T_goal`` draw the QP (see ``set_posture_weight``)."""
         loop = self._loop()
-        st = self.arm.state()
-        self.ik.set(dict(zip(st.names, st.position, strict=True)))
+        self.ik.set(self._arm_q())
         self.ik.reach(loop.wbc.arm.tip_frame, self.arm.joint_names, T_goal, rot_weight=1.0, iterations=200)
         loop.wbc.reset_posture(self.ik.positions(self.arm.joint_names))
         loop.wbc.set_posture_weight(self.cfg.arc_posture_weight)
@@ -712,8 +709,7 @@ class DoorOpeningApp:
         """
         loop = self._loop()
         T_now = loop.sync()
-        st = self.arm.state()
-        now = dict(zip(st.names, st.position, strict=True))
+        now = self._arm_q()
         tip = loop.wbc.arm.tip_frame
         joints = self.arm.joint_names
         steps = max(1, math.ceil(abs(delta) / 0.05))
@@ -991,8 +987,7 @@ class DoorOpeningApp:
             except PhaseError:
                 pass
         else:
-            st = self.arm.state()
-            if not self._path_clear(dict(zip(st.names, st.position, strict=True)), rest, fingers=False):
+            if not self._path_clear(self._arm_q(), rest, fingers=False):
                 raise PhaseError("no way back to rest that clears the open door; the arm holds here")
         for q_to in route:
             if not drive_to(self.arm, self.clock, q_to, timeout=self.cfg.rest_timeout_s,

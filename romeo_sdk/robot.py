@@ -17,8 +17,8 @@ from romeo_sdk.profiles.profile import RobotProfile
 
 
 class Robot:
-    """Parts by name (``robot.right_arm``, ``robot.right_hand``, ``robot.head``,
-    ``robot.camera``), the clock and the kinematic model.
+    """Parts by name (``robot.right_arm``, ``robot.left_arm``, ``robot.right_hand``,
+    ``robot.left_hand``, ``robot.head``, ``robot.camera``), the clock and the kinematic model.
 
     Use it as a context manager: connect on entry; on exit, even after Ctrl-C or
     an exception in the app, the arms stop and the hands keep their aperture.

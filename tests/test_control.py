@@ -142,6 +142,31 @@ def test_a_bounded_joint_stays_in_its_bound_and_clearing_restores_it(wbc):
         wbc.bound_joint("TrunkYaw", math.nan, 0.1)
 
 
+def test_a_joint_pushed_past_its_bound_goes_no_further_and_the_others_do_not_lurch(wbc):
+    """A held door pushes a wrist past its margined limit: the QP must not swing the arm to undo it.
+
+    Solving from the clamped state (the old way) put the model's hand where the real one was
+    not; on this state the QP then drove four joints at their speed limits for a 1.5 mm step.
+    """
+    q = np.array([0.509, -0.453, 0.203, 0.861, 0.261, -0.493, -0.764, -0.095])  # RWristYaw past -0.416
+    i = wbc.joint_names.index("RWristYaw")
+    assert q[i] < wbc.lower[i]
+    wbc.set_state(q)
+    wbc.reset_posture()
+    T = wbc.T_base_tip()
+    goal = make_T(so3_exp([0, 0, 0.08]) @ T[:3, :3], T[:3, 3] + np.array([-0.02, 0.01, 0.005]))
+    for _ in range(20):
+        wbc.set_state(q)
+        res = wbc.step_pose(goal)
+        assert res.ok
+        assert np.max(np.abs(res.velocities)) < 1.0, res.velocities  # rad/s; the old answer was 3.6
+        # it comes back, gently: at return_speed, or to its bound
+        back = wbc.config.return_speed * wbc.dt
+        assert q[i] + res.velocities[i] * wbc.dt >= min(q[i] + back, wbc.lower[i]) - 1e-9
+        q = q + res.velocities * wbc.dt
+    assert np.allclose(wbc.robot.get_joint_limits("RWristYaw"), [wbc.lower[i], wbc.upper[i]])  # bound restored
+
+
 def test_hull_points_are_the_collision_hulls_in_the_link_frame(wbc):
     hull = wbc.hull_points("r_wrist")
     assert hull.shape[1] == 3 and len(hull) > 20

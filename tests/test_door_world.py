@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from romeo_sdk import open_robot
+from romeo_sdk.errors import DoorSpecError
 from romeo_sdk.geometry import R_to_quat, inv_T, make_T, pose_to_T
 from romeo_sdk.world.door_spec import DoorSpec, RobotPlacement
 from tests.conftest import SHARED_HANDLES, mesh_handle_dirs
@@ -26,6 +27,22 @@ def test_doorspec_json_round_trip_and_random_ranges(tmp_path):
         assert DoorSpec.load(tmp_path / "d.json") == s
     assert DoorSpec.random(4) == DoorSpec.random(4)
     assert DoorSpec.random(4) != DoorSpec.random(5)
+
+
+def test_the_robot_stands_at_the_hinge_sides_shoulder_in_mirror_image_placements():
+    sides = set()
+    for seed in range(40):
+        s = DoorSpec.random(seed)
+        r, sides = s.robot, sides | {s.hinge_side}
+        assert r.shoulder == s.hinge_side  # the arm on the hinge's side pulls the arc away from the body
+        assert 0.44 <= r.forward <= 0.48 and abs(math.degrees(r.yaw)) <= 3
+        mirrored = r.lateral if s.hinge_side == "right" else -r.lateral  # lateral is to the robot's right
+        assert -0.02 <= mirrored <= 0.04
+    assert sides == {"left", "right"}
+    bad = DoorSpec.random(0).to_dict()
+    bad["robot"]["shoulder"] = "middle"
+    with pytest.raises(DoorSpecError, match=r"robot\.shoulder must be left\|right"):
+        DoorSpec.from_dict(bad)
 
 
 def test_shared_mesh_handles_are_present():
@@ -103,7 +120,7 @@ def _align(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.eye(3) + K + K @ K / (1 + c)
 
 
-def _place_grip_in_hand(robot) -> None:
+def _place_grip_in_hand(robot, arm: str = "right_arm") -> None:
     """Move the whole door (collisions with the robot off) so the grip runs through
     the grasp region along the grasp axis: a test fixture, not something apps can do."""
     hw = robot.hardware
@@ -114,8 +131,8 @@ def _place_grip_in_hand(robot) -> None:
     for j in (w.HINGE, w.HANDLE):
         p.resetJointState(w.door, j, 0.0, 0.0)
     p.changeDynamics(w.door, w.HINGE, mass=0.0)  # a fixture door: no sagging on its tilted hinge
-    g = robot.profile.grippers["right_hand"]
-    T_world_tip = hw.T_world_base @ robot.ground_truth.T_base_hand()
+    g = robot.profile.grippers[robot.profile.hand_of(arm)]
+    T_world_tip = hw.T_world_base @ robot.ground_truth.T_base_hand(arm)
     a, b = w.grip_segment_world()
     goal_mid = T_world_tip[:3, :3] @ np.asarray(g.grasp_region_center) + T_world_tip[:3, 3]
     goal_dir = T_world_tip[:3, :3] @ np.asarray(g.grasp_axis)
@@ -125,36 +142,45 @@ def _place_grip_in_hand(robot) -> None:
     p.resetBasePositionAndOrientation(w.door, T_new[:3, 3].tolist(), R_to_quat(T_new[:3, :3]).tolist())
 
 
-def _nudge_grip_to_region(robot) -> None:
+def _nudge_grip_to_region(robot, arm: str = "right_arm") -> None:
     hw = robot.hardware
     p, w = hw.p, hw.world
-    g = robot.profile.grippers["right_hand"]
-    T_world_tip = hw.T_world_base @ robot.ground_truth.T_base_hand()
+    g = robot.profile.grippers[robot.profile.hand_of(arm)]
+    T_world_tip = hw.T_world_base @ robot.ground_truth.T_base_hand(arm)
     goal = T_world_tip[:3, :3] @ np.asarray(g.grasp_region_center) + T_world_tip[:3, 3]
     a, b = w.grip_segment_world()
     pos, orn = p.getBasePositionAndOrientation(w.door)
     p.resetBasePositionAndOrientation(w.door, (np.asarray(pos) + goal - (a + b) / 2).tolist(), orn)
 
 
-def test_grasp_only_when_the_closed_hand_encloses_the_grip():
+@pytest.mark.parametrize("arm", ["right_arm", "left_arm"])
+def test_grasp_only_when_the_closed_hand_encloses_the_grip(arm):
+    """Each hand grasps what its own grasp region encloses (the left hand was once judged by the
+    right hand's tip, and grasped a handle the right hand was near)."""
     spec = DoorSpec.random(8)
-    spec.robot = RobotPlacement(forward=0.38, lateral=0.0, yaw=0.0)  # the door well clear of the open fingers
+    # the door well clear of the open fingers
+    spec.robot = RobotPlacement(forward=0.38, lateral=0.0, yaw=0.0, shoulder="right" if arm == "right_arm" else "left")
     with open_robot("pybullet", world=spec, seed=0) as robot:
-        hand, clock, gt = robot.right_hand, robot.clock, robot.ground_truth
+        hand, clock, gt = robot.grippers[robot.profile.hand_of(arm)], robot.clock, robot.ground_truth
+        other = next(g for n, g in robot.grippers.items() if g is not hand)
         hand.close()
         clock.sleep(1.5)
         assert not hand.is_holding() and not gt.grasped()  # nothing in the hand
         hand.open()
         clock.sleep(1.5)
-        _place_grip_in_hand(robot)
+        _place_grip_in_hand(robot, arm)
         for _ in range(4):  # the tilted door settles on its hinge: take the residual out
             clock.sleep(0.2)
-            _nudge_grip_to_region(robot)
+            _nudge_grip_to_region(robot, arm)
         assert not hand.is_holding()  # open hand: no grasp yet
+        other.close()  # the other hand closing far from the grip holds nothing
+        clock.sleep(1.5)
+        assert not gt.grasped() and not other.is_holding()
+        other.open()
         hand.close()
         clock.sleep(1.5)
         a, b = robot.hardware.world.grip_segment_world()
-        tip = robot.hardware.T_world_base @ gt.T_base_hand()
+        tip = robot.hardware.T_world_base @ gt.T_base_hand(arm)
         if not hand.is_holding():
             pytest.fail(f"no grasp; grip mid in tip frame: {(inv_T(tip) @ np.append((a + b) / 2, 1))[:3]}")
         assert gt.grasped()

@@ -69,7 +69,7 @@ def test_without_a_writable_cache_the_controller_uses_the_original_meshes(tmp_pa
     originals = {g.meshPath for g in slow.robot.collision_model.geometryObjects}
     assert not any(m.startswith(str(tmp_path)) for m in originals)
     d = _directions()
-    for link in PROFILE.whole_body.self_collision_links:
+    for link in PROFILE.arms["right_arm"].self_collision_links:
         a, b = slow.hull_points(link), fast.hull_points(link)
         assert len(b) <= len(a)
         assert np.max(np.abs((a @ d.T).max(0) - (b @ d.T).max(0))) < 1e-9, link

@@ -44,6 +44,8 @@ class ControllerConfig:
     self_collision: bool = True
     com_constraint: bool = True
     gaze: bool = False  # also move the head to keep gaze_target centred
+    regularization: float = 1e-9  # weight on the joint step itself (rad^2), against the tasks' errors
+    return_speed: float = 0.2  # rad/s at which a joint found past its bound is brought back
 
 
 @dataclass
@@ -116,8 +118,8 @@ class WholeBodyController:
 
         from romeo_sdk.control.hulls import hull_mesh
 
-        wb = self.profile.whole_body
-        keep = set(wb.self_collision_links) | set(wb.self_collision_against) if self.config.self_collision else set()
+        arm = self.arm
+        keep = set(arm.self_collision_links) | set(arm.self_collision_against) if self.config.self_collision else set()
         root = ET.parse(model.urdf_path).getroot()
         for link in root.findall("link"):
             for v in link.findall("visual"):
@@ -137,15 +139,15 @@ class WholeBodyController:
     def _setup_collisions(self) -> list[tuple[str, str]]:
         import pinocchio as pin
 
-        wb = self.profile.whole_body
+        arm = self.arm
         cm = self.robot.collision_model
         names = [g.name for g in cm.geometryObjects]
         cm.removeAllCollisionPairs()
         pairs = []
         if not self.config.self_collision:
             return pairs
-        for a in wb.self_collision_links:
-            for b in wb.self_collision_against:
+        for a in arm.self_collision_links:
+            for b in arm.self_collision_against:
                 ia, ib = f"{a}_0", f"{b}_0"
                 if ia not in names or ib not in names:
                     raise ControlError(f"profile self-collision link '{a if ia not in names else b}' "
@@ -179,7 +181,7 @@ class WholeBodyController:
         self.q_ref = {j: r.get_joint(j) for j in self.joint_names}
         self.posture.set_joints(dict(self.q_ref))
         self.posture.configure("posture", "soft", cfg.posture_weight)
-        s.add_regularization_task(1e-9)
+        s.add_regularization_task(cfg.regularization)
         self.collisions = None
         if self.collision_pairs:
             wb = self.profile.whole_body
@@ -346,18 +348,37 @@ class WholeBodyController:
         return self._solve(step, T_goal, gaze_target)
 
     def _solve(self, T_step: np.ndarray, T_goal: np.ndarray, gaze_target) -> ControlResult:
-        import time
-
         r = self.robot
         names = self.joint_names
         q_meas = np.array([r.get_joint(n) for n in names])
         h0 = {n: r.get_joint(n) for n in self.head_joints}
-        # a joint measured a hair past its (margined) bound would make the limit rows
-        # infeasible: solve from the clamped state; the step back is part of the answer
+        # a joint measured past its (margined) bound (a held door pushes a wrist there) would make
+        # the limit rows infeasible. Its bound is moved out to where it is for this solve, less a
+        # tick of ``return_speed``: it goes no further, and comes back gently. Solving from the
+        # clamped state instead put the model's hand where the real one was not, and the QP swung
+        # every joint at its speed limit to undo a correction it had itself made up (eval door 0,
+        # the left wrist's yaw)
         nj = len(names)
-        q0 = np.clip(q_meas, self.lower[:nj], self.upper[:nj])
-        if np.any(q0 != q_meas):
-            self.set_state(dict(zip(names, q0, strict=True)), h0)
+        back = self.config.return_speed * self.dt  # what such a joint must come back each tick
+        lo = np.minimum(self.lower[:nj], q_meas + back)
+        hi = np.maximum(self.upper[:nj], q_meas - back)
+        relaxed = [i for i in range(nj) if lo[i] != self.lower[i] or hi[i] != self.upper[i]]
+        for i in relaxed:
+            r.set_joint_limits(names[i], float(lo[i]), float(hi[i]))
+        try:
+            return self._solve_from(q_meas, lo, hi, h0, T_step, T_goal, gaze_target)
+        finally:
+            for i in relaxed:
+                r.set_joint_limits(names[i], float(self.lower[i]), float(self.upper[i]))
+
+    def _solve_from(self, q_meas: np.ndarray, lo: np.ndarray, hi: np.ndarray, h0: dict[str, float],
+                    T_step: np.ndarray, T_goal: np.ndarray, gaze_target) -> ControlResult:
+        import time
+
+        r = self.robot
+        names = self.joint_names
+        nj = len(names)
+        q0 = q_meas
         self.hand.T_world_frame = T_step
         # the posture pull is rate-limited like the hand target: asked for in full every tick,
         # it would outweigh a hand that only moves a millimetre per tick
@@ -380,8 +401,8 @@ class WholeBodyController:
         q1 = np.array([r.get_joint(n) for n in names])
         v = (q1 - q_meas) / self.dt
         # the QP's own bounds, enforced again (position first, then speed, which wins): rounding
-        # must not cross a limit, and a joint found past one returns no faster than allowed
-        v = np.clip(v, (self.lower[:nj] - q_meas) / self.dt, (self.upper[:nj] - q_meas) / self.dt)
+        # must not cross a limit, and a joint found past one goes no further out
+        v = np.clip(v, (lo - q_meas) / self.dt, (hi - q_meas) / self.dt)
         v = np.clip(v, -self.vmax[:nj], self.vmax[:nj])
         head = {n: r.get_joint(n) for n in self.head_joints} if self.gaze_task is not None else {}
         T_tip = self.T_base_tip()

@@ -59,10 +59,11 @@ class _Monitor:
 
 def _judge_open(robot, monitor: _Monitor) -> dict:
     gt = robot.ground_truth
-    arm = next(iter(robot.arms.values()))
     rest = robot.profile.postures.get("rest", {})
-    q = arm.state().position
-    rest_err = max(abs(q[i] - rest.get(n, 0.0)) for i, n in enumerate(arm.joint_names))
+    rest_err = 0.0
+    for arm in robot.arms.values():  # every arm: the app may use either
+        q = arm.state().position
+        rest_err = max(rest_err, *(abs(q[i] - rest.get(n, 0.0)) for i, n in enumerate(arm.joint_names)))
     checks = {"hinge_rad": gt.hinge_angle(), "released": not gt.grasped(), "rest_error_rad": float(rest_err),
               "limit_violations": list(monitor.violations), "self_collisions": list(monitor.collisions)}
     checks["success"] = bool(checks["hinge_rad"] >= OPEN_HINGE and checks["released"]

@@ -173,10 +173,12 @@ def _hand_scene(robot, gt, T_world_base, hp, view: View):
     from romeo_sdk.parts.camera import T_frame_optical
 
     prof = robot.profile
-    arm = next(iter(prof.arms.values()))
+    # the hand the door app would use: the arm on the side the robot stands for
+    arms = list(prof.arms.values())
+    arm = next((a for a in arms if a.side == view.spec.robot.shoulder), arms[0])
     head = next(iter(prof.heads.values()))
     camspec = next(iter(prof.cameras.values()))
-    g = next(iter(prof.grippers.values()))
+    g = prof.grippers[prof.hand_of(arm.name)]
     T_base_world = inv_T(T_world_base)
     grip_b = T_base_world[:3, :3] @ hp[3] + T_base_world[:3, 3]
     axis_b = T_base_world[:3, :3] @ hp[2] + T_base_world[:3, 3]
@@ -213,12 +215,12 @@ def _hand_scene(robot, gt, T_world_base, hp, view: View):
     gt.set_joint_positions({**head_q, **trunk, **rest})
     T_base_cam = ik.T_base(camspec.frame) @ T_frame_optical(camspec)
     return T_base_cam, 2, {"hand_q": {**q_arm, g.joint: 0.6 if view.hand_mode == "near" else 0.2},
-                           "ik_error_m": err, "tip_frame": arm.tip_frame, "grip_b": grip_b}
+                           "ik_error_m": err, "tip_frame": arm.tip_frame, "arm": arm.name, "grip_b": grip_b}
 
 
 def _pose_hand(robot, gt, info: dict) -> None:
     gt.set_joint_positions(info["hand_q"])
-    T_hand = gt.T_base_hand()
+    T_hand = gt.T_base_hand(info["arm"])
     info["hand_distance"] = float(np.linalg.norm(T_hand[:3, 3] - info["grip_b"]))
     del info["grip_b"]
 

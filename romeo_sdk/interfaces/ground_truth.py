@@ -32,8 +32,8 @@ class GroundTruth(ABC):
         face, x along the lever toward its free end, z the door normal toward the robot."""
 
     @abstractmethod
-    def T_base_hand(self) -> np.ndarray:
-        """True hand (gripper) frame in the robot base frame."""
+    def T_base_hand(self, arm: str | None = None) -> np.ndarray:
+        """True hand (gripper) frame of ``arm`` (default: the profile's first) in the robot base frame."""
 
     @abstractmethod
     def T_world_base(self) -> np.ndarray:

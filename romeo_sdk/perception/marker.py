@@ -157,9 +157,10 @@ class VisualHandPose:
     first sighting it raises, or with ``fk_until_seen`` it returns plain FK.
     """
 
-    def __init__(self, robot, loop, marker: str = "wrist", rate_hz: float = 10.0, resolution: str = "vga",
+    def __init__(self, robot, loop, marker: str | None = None, rate_hz: float = 10.0, resolution: str = "vga",
                  max_reprojection_px: float = 2.0, fk_until_seen: bool = False) -> None:
-        spec = robot.profile.markers[marker]
+        # default: the marker on the loop's own hand
+        spec = robot.profile.markers[marker or loop.wbc.arm.marker or next(iter(robot.profile.markers))]
         self.robot, self.loop, self.spec = robot, loop, spec
         self.detector = MarkerDetector(spec)
         self.period = 1.0 / rate_hz

@@ -36,11 +36,9 @@ class ControlSpec:
 
 @dataclass(frozen=True)
 class WholeBodySpec:
-    """What the whole-body QP must keep clear of: collision pairs and the support polygon."""
+    """What the whole-body QP keeps: self-collision distances (the pairs are per arm) and the support polygon."""
 
-    self_collision_links: tuple[str, ...] = ()  # moving links checked ...
-    self_collision_against: tuple[str, ...] = ()  # ... against these
-    self_collision_margin: float = 0.01  # m kept between them
+    self_collision_margin: float = 0.01  # m kept between an arm's links and what they keep clear of
     self_collision_trigger: float = 0.05  # m at which the constraint starts acting
     support_frames: tuple[str, ...] = ()  # sole frames
     foot_polygon: tuple[tuple[float, float], ...] = ()  # xy corners in each sole frame
@@ -64,11 +62,33 @@ class MarkerSpec:
 
 @dataclass(frozen=True)
 class ArmSpec:
+    """A velocity chain and what goes with it.
+
+    ``side`` says which side of the body the arm hangs on: an app that can use
+    either arm picks the one on the side a task lies (the door app: the arm on
+    the hinge side, so the arc of a door opened toward the robot runs away
+    from the body). ``hand`` and ``marker`` name the gripper and the wrist
+    marker of this arm; ``postures`` maps a role an app asks for ("ready",
+    "look_door", ...) to this arm's own posture of that role, since the
+    profile's postures are written for one arm. The self-collision lists are
+    this arm's links and what they must keep clear of (the body, the other arm).
+    """
+
     name: str
     joints: tuple[str, ...]
     whole_body_joints: tuple[str, ...]
     tip_frame: str
     wrist_frame: str
+    side: str = ""  # "left" | "right" | "" (a single, central arm)
+    hand: str = ""
+    marker: str = ""
+    postures: dict[str, str] = field(default_factory=dict)
+    self_collision_links: tuple[str, ...] = ()
+    self_collision_against: tuple[str, ...] = ()
+
+    def posture_name(self, role: str) -> str:
+        """This arm's posture for ``role`` (the role's own name when the arm gives none)."""
+        return self.postures.get(role, role)
 
 
 @dataclass(frozen=True)
@@ -150,6 +170,27 @@ class RobotProfile:
         out += [g.joint for g in self.grippers.values()]
         return tuple(dict.fromkeys(out))
 
+    def self_collision_pairs(self) -> tuple[tuple[str, str], ...]:
+        """Every arm's (moving link, link it must keep clear of) pairs, each once."""
+        pairs = [(a, b) for arm in self.arms.values()
+                 for a in arm.self_collision_links for b in arm.self_collision_against]
+        return tuple(dict.fromkeys(pairs))
+
+    def hand_of(self, arm: str) -> str:
+        """The gripper of ``arm``: the one it names, or the profile's first."""
+        return self.arms[arm].hand or next(iter(self.grippers))
+
+    def _check_references(self) -> None:
+        for arm in self.arms.values():
+            where = f"profile '{self.name}': arms.{arm.name}"
+            if arm.hand and arm.hand not in self.grippers:
+                raise ProfileError(f"{where}.hand names no gripper '{arm.hand}'; it has {', '.join(self.grippers)}")
+            if arm.marker and arm.marker not in self.markers:
+                raise ProfileError(f"{where}.marker names no marker '{arm.marker}'")
+            missing = [v for v in arm.postures.values() if v not in self.postures]
+            if missing:
+                raise ProfileError(f"{where}.postures names postures the profile lacks: {', '.join(missing)}")
+
 
 def _req(table: dict[str, Any], key: str, where: str) -> Any:
     if key not in table:
@@ -170,16 +211,30 @@ def _box(value: Any, where: str) -> tuple[tuple[float, float, float], tuple[floa
     return lo, hi
 
 
+def _arm(name: str, a: dict[str, Any], wb: dict[str, Any], source: str) -> ArmSpec:
+    """An arm table; its self-collision lists may also sit under [whole_body] (a one-arm profile)."""
+    side = str(a.get("side", ""))
+    if side not in ("", "left", "right"):
+        raise ProfileError(f"profile {source}: arms.{name}.side must be left|right, not {side!r}")
+    postures = a.get("postures", {})
+    if not isinstance(postures, dict):
+        raise ProfileError(f"profile {source}: arms.{name}.postures maps roles to posture names")
+    return ArmSpec(
+        name, tuple(a["joints"]), tuple(a.get("whole_body_joints", ())), a["tip_frame"], a["wrist_frame"],
+        side=side, hand=str(a.get("hand", "")), marker=str(a.get("marker", "")),
+        postures={str(k): str(v) for k, v in postures.items()},
+        self_collision_links=tuple(a.get("self_collision_links", wb.get("self_collision_links", ()))),
+        self_collision_against=tuple(a.get("self_collision_against", wb.get("self_collision_against", ()))),
+    )
+
+
 def parse_profile(data: dict[str, Any], source: str = "<dict>") -> RobotProfile:
     """Build a profile from parsed TOML, with errors naming the missing key."""
     try:
         m = _req(data, "model", source)
         c = _req(data, "control", source)
-        arms = {
-            n: ArmSpec(n, tuple(a["joints"]), tuple(a.get("whole_body_joints", ())),
-                       a["tip_frame"], a["wrist_frame"])
-            for n, a in data.get("arms", {}).items()
-        }
+        wb = data.get("whole_body", {})
+        arms = {n: _arm(n, a, wb, source) for n, a in data.get("arms", {}).items()}
         grippers = {
             n: GripperSpec(n, g["joint"], g["link"], float(g.get("speed", 1.0)),
                            tuple(g["grasp_region_center"]), tuple(g["grasp_region_half_extents"]),
@@ -202,15 +257,13 @@ def parse_profile(data: dict[str, Any], source: str = "<dict>") -> RobotProfile:
             )
             for n, k in data.get("cameras", {}).items()
         }
-        wb = data.get("whole_body", {})
         whole_body = WholeBodySpec(
-            tuple(wb.get("self_collision_links", ())), tuple(wb.get("self_collision_against", ())),
             float(wb.get("self_collision_margin", 0.01)), float(wb.get("self_collision_trigger", 0.05)),
             tuple(wb.get("support_frames", ())),
             tuple((float(x), float(y)) for x, y in wb.get("foot_polygon", ())),
             float(wb.get("com_margin", 0.02)), str(wb.get("gaze_frame", "")),
         )
-        return RobotProfile(
+        profile = RobotProfile(
             name=_req(data, "name", source),
             model=ModelSpec(m["distribution"], m["urdf"], m["base_link"], m["floor_frame"],
                             tuple(m.get("sim_no_collision", ()))),
@@ -227,6 +280,8 @@ def parse_profile(data: dict[str, Any], source: str = "<dict>") -> RobotProfile:
         )
     except KeyError as e:
         raise ProfileError(f"profile {source}: missing key {e}") from None
+    profile._check_references()
+    return profile
 
 
 def available_profiles() -> list[str]:

@@ -68,13 +68,15 @@ class RobotPlacement:
     """Robot base (on the floor, under the pelvis) relative to the handle.
 
     ``forward`` is the distance from the robot along its heading to the grip at
-    rest, ``lateral`` the grip's offset to the robot's right of the right
-    shoulder line, ``yaw`` the robot's heading relative to facing the door.
+    rest, ``lateral`` the grip's offset to the robot's right of the
+    ``shoulder`` line (the shoulder of the arm on that side of the profile),
+    ``yaw`` the robot's heading relative to facing the door.
     """
 
     forward: float = 0.38
     lateral: float = 0.0
     yaw: float = 0.0
+    shoulder: Literal["right", "left"] = "right"
 
 
 @dataclass
@@ -115,6 +117,8 @@ class DoorSpec:
             (self.hinge_damping >= 0 and self.hinge_friction >= 0, "hinge damping/friction must be >= 0"),
             (0.1 <= self.robot.forward <= 1.5, f"robot.forward {self.robot.forward} outside 0.1-1.5"),
             (abs(self.robot.yaw) <= math.pi / 2, "robot.yaw must be within +-pi/2"),
+            (self.robot.shoulder in ("left", "right"),
+             f"robot.shoulder must be left|right, not {self.robot.shoulder!r}"),
         ]
         if h.kind == "mesh":
             paths = h.mesh_paths()
@@ -151,15 +155,19 @@ class DoorSpec:
         ``mesh_handle_dirs``, a share ``mesh_share`` of doors gets one of those
         meshes instead of a procedural lever.
 
-        The robot stands where it can follow the handle's arc (NOTES 3: a 20
-        deg pull is ~25 cm along the arc, more than the arm brings back in
-        front of the chest). For a hinge on its right the grip is U(0.44,
-        0.48) m ahead and U(-0.02, 0.04) m right of its right shoulder line,
-        heading U(-3, 3) deg off the door normal; for a hinge on its left (the
-        hand pulls across the body) U(0.38, 0.42) m ahead, U(0.19, 0.25) m
-        right, and turned U(17, 23) deg to its right, away from the swing.
-        (Chosen with the door app's own planner over the whole arc, 12 doors
-        per setting; straight ahead at 0.33-0.40 m, fewer than half reached.)
+        The robot stands where the arm on the hinge's side can follow the
+        handle's arc, which then runs away from the body (NOTES 3: a 20 deg
+        pull is ~25 cm along the arc, more than an arm brings back in front of
+        the chest). For a hinge on its right the grip is U(0.44, 0.48) m ahead
+        and U(-0.02, 0.04) m right of its right shoulder line, heading U(-3, 3)
+        deg off the door normal (chosen with the door app's own planner over
+        the whole arc, 12 doors per setting; straight ahead at 0.33-0.40 m,
+        fewer than half reached); for a hinge on its left, the mirror image:
+        U(0.44, 0.48) m ahead of its left shoulder and U(-0.04, 0.02) m right
+        of that line. (Before the profile had a left arm, a left hinge put the
+        grip U(0.19, 0.25) m right of the right shoulder, the robot turned
+        U(17, 23) deg to its right, and the right hand pulled across the body:
+        0.16 of those doors opened, against 0.42 of right hinges.)
         """
         rng = np.random.default_rng(seed)
         u = lambda a, b: float(rng.uniform(a, b))  # noqa: E731
@@ -173,7 +181,8 @@ class DoorSpec:
             seed=seed,
         )
         if spec.hinge_side == "left":
-            spec.robot = RobotPlacement(forward=u(0.38, 0.42), lateral=u(0.19, 0.25), yaw=u(-23, -17) * DEG)
+            spec.robot = RobotPlacement(forward=u(0.44, 0.48), lateral=-u(-0.02, 0.04), yaw=-u(-3, 3) * DEG,
+                                        shoulder="left")
         else:
             spec.robot = RobotPlacement(forward=u(0.44, 0.48), lateral=u(-0.02, 0.04), yaw=u(-3, 3) * DEG)
         use_mesh = rng.random() < mesh_share

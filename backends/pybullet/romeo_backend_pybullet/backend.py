@@ -28,6 +28,7 @@ same joint trajectory, bit for bit.
 
 from __future__ import annotations
 
+import zlib
 from collections.abc import Sequence
 
 import numpy as np
@@ -97,9 +98,9 @@ class PyBulletGroundTruth(GroundTruth):
     def T_base_handle(self) -> np.ndarray:
         return inv_T(self._hw.T_world_base) @ self._hw.world.T_world_handle()
 
-    def T_base_hand(self) -> np.ndarray:
-        tip = next(iter(self._hw.profile.arms.values())).tip_frame
-        return self._hw.T_base_frame(tip)
+    def T_base_hand(self, arm: str | None = None) -> np.ndarray:
+        arms = self._hw.profile.arms
+        return self._hw.T_base_frame(arms[arm or next(iter(arms))].tip_frame)
 
     def self_collisions(self) -> list[tuple[str, str]]:
         """Touching pairs, asked of a kinematic copy of the robot in a client of its own.
@@ -109,19 +110,17 @@ class PyBulletGroundTruth(GroundTruth):
         judged, and with it from run to run (the judge must only watch).
         """
         hw = self._hw
-        wb = hw.profile.whole_body
         c, body = hw.collision_copy()
         idx = list(hw.joint_index.values())
         for i, st in zip(idx, hw.p.getJointStates(hw.robot, idx), strict=True):
             c.resetJointState(body, i, st[0])
         out = []
-        for a in wb.self_collision_links:
-            for b in wb.self_collision_against:
-                ia, ib = hw.link_index.get(a), hw.link_index.get(b)
-                if ia is None or ib is None:
-                    continue
-                if c.getClosestPoints(body, body, 0.0, ia, ib):
-                    out.append((a, b))
+        for a, b in hw.profile.self_collision_pairs():
+            ia, ib = hw.link_index.get(a), hw.link_index.get(b)
+            if ia is None or ib is None:
+                continue
+            if c.getClosestPoints(body, body, 0.0, ia, ib):
+                out.append((a, b))
         return out
 
     def grasped(self) -> bool:
@@ -196,10 +195,12 @@ class PyBulletHardware(Hardware):
         self._load_robot()
         self._render_cache: dict[str, tuple[int, RGBDFrame]] = {}
         if self.offset_deg > 0:
-            rng = np.random.default_rng([self.options.seed or 0, 20260213])
+            # one draw per joint, keyed by its name: a part added to the profile (the left arm)
+            # must not change the offsets of the joints that were there before
             hands = {g.joint for g in self.profile.grippers.values()}
             for n in self.profile.controlled_joints():
                 if n not in hands:
+                    rng = np.random.default_rng([self.options.seed or 0, 20260213, zlib.crc32(n.encode())])
                     self.bias[n] = float(np.radians(rng.uniform(-self.offset_deg, self.offset_deg)))
 
     def disconnect(self) -> None:
@@ -328,9 +329,11 @@ class PyBulletHardware(Hardware):
 
     def _placement(self) -> np.ndarray:
         """T_world_base from the spec: grip ``forward`` ahead and ``lateral`` right of the
-        first arm's shoulder, the robot facing the door (-x_D) turned by ``yaw``."""
+        shoulder of the profile's arm on the spec's side (or its first arm), the robot facing
+        the door (-x_D) turned by ``yaw``."""
         s = self.spec
-        arm = next(iter(self.profile.arms.values()))
+        arms = list(self.profile.arms.values())
+        arm = next((a for a in arms if a.side == s.robot.shoulder), arms[0])
         T0 = pose_to_T(*self.p.getBasePositionAndOrientation(self.robot))
         shoulder_b = (inv_T(T0) @ self._T_world_link(arm.joints[0]))[:3, 3]
         sole_b = (inv_T(T0) @ self._T_world_link(self.profile.model.floor_frame))[:3, 3]
@@ -572,7 +575,8 @@ class PyBulletHardware(Hardware):
                 return
 
     def _encloses(self, g) -> bool:
-        arm = next(a for a in self.profile.arms.values())
+        arms = list(self.profile.arms.values())
+        arm = next((a for a in arms if a.hand == g.name), arms[0])  # the arm this hand is on
         T_world_tip = self._T_world_link(arm.tip_frame)
         T_tip_world = inv_T(T_world_tip)
         a, b = (T_tip_world[:3, :3] @ x + T_tip_world[:3, 3] for x in self.world.grip_segment_world())

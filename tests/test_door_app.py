@@ -29,17 +29,34 @@ def door() -> DoorSpec:
                     robot=RobotPlacement(forward=0.4608, lateral=0.0199, yaw=-0.0306), seed=109).validate()
 
 
+def across(spec: DoorSpec) -> DoorSpec:
+    """A left-hinge door where the robot stood before it had a left arm: the right hand pulling across
+    the body (the placement ``DoorSpec.random`` drew for it then, from the same random numbers).
+
+    The app's mechanisms the tests below pin down were found there; ``RIGHT`` makes the app use that
+    hand instead of the one on the hinge's side.
+    """
+    assert spec.hinge_side == "left" and spec.robot.shoulder == "left"
+    r = spec.robot
+    spec.robot = RobotPlacement(forward=r.forward - 0.06, lateral=0.21 - r.lateral,
+                                yaw=-r.yaw - math.radians(20), shoulder="right")
+    return spec.validate()
+
+
+RIGHT = DoorAppConfig(arm="right_arm")
+
+
 def left_door() -> DoorSpec:
     """A hinge on the robot's left, whose lever the right hand cannot turn the full 50 deg (door 106 of
-    ``romeo eval door --seed 0``); its latch gives at 32 deg."""
-    return door_for(0, 106, [])
+    ``romeo eval door --seed 0``, the right hand across); its latch gives at 32 deg."""
+    return across(door_for(0, 106, []))
 
 
 def arm_rest_error(robot) -> float:
-    arm = robot.right_arm
+    """The worst joint of any arm off the rest posture."""
     rest = robot.profile.postures["rest"]
-    q = arm.state().position
-    return max(abs(q[i] - rest.get(n, 0.0)) for i, n in enumerate(arm.joint_names))
+    return max(abs(q - rest.get(n, 0.0)) for arm in robot.arms.values()
+               for n, q in zip(arm.joint_names, arm.state().position, strict=True))
 
 
 # ------------------------------------------------------------------ geometry
@@ -102,7 +119,7 @@ def test_opens_a_door_end_to_end_judged_by_ground_truth():
 def test_a_lever_the_arm_cannot_turn_all_the_way_is_turned_as_far_as_it_reaches_and_the_door_opens():
     spec = left_door()
     with open_robot("pybullet", world=spec, seed=int(spec.seed)) as robot:
-        res = DoorOpeningApp(robot).run()
+        res = DoorOpeningApp(robot, RIGHT).run()
         approach = next(p.detail for p in res.phases if p.name == "approach" and p.outcome == "ok")
         unlatch = next(p.detail for p in res.phases if p.name == "unlatch" and p.outcome == "ok")
         assert "the full turn is out of reach" in approach, approach
@@ -113,10 +130,11 @@ def test_a_lever_the_arm_cannot_turn_all_the_way_is_turned_as_far_as_it_reaches_
 
 
 def test_a_lever_the_arm_cannot_turn_at_all_is_refused_before_the_arm_moves():
-    spec = door_for(0, 28, [])  # door 28 of ``romeo eval door --seed 0``: a left hinge, a short lever close to the door
+    # door 28 of ``romeo eval door --seed 0``: a left hinge, a short lever close to the door
+    spec = across(door_for(0, 28, []))
     with open_robot("pybullet", world=spec, seed=int(spec.seed)) as robot:
         q0 = robot.right_arm.state().position
-        res = DoorOpeningApp(robot).run()
+        res = DoorOpeningApp(robot, RIGHT).run()
         assert res.failed_phase == "approach" and "can turn the lever" in res.failure_reason, res.one_line()
         # the arm never set off for the door (an approach moves joints by a radian; this is the abort's settling)
         assert np.max(np.abs(robot.right_arm.state().position - q0)) < 0.05
@@ -124,11 +142,11 @@ def test_a_lever_the_arm_cannot_turn_at_all_is_refused_before_the_arm_moves():
 
 
 def test_a_lever_too_close_to_the_door_for_the_usual_hand_opens_with_the_hand_turned_over():
-    spec = door_for(0, 183, [])  # door 183 of ``romeo eval door --seed 0``: stand-off 4.0 cm, hinge left
-    assert spec.handle.standoff < 0.045 and spec.hinge_side == "left"
-    flipped = DoorAppConfig(plan_flipped_tilts=tuple(math.radians(a) for a in (-105, -120, -90, -135)))
+    spec = across(door_for(0, 183, []))  # door 183 of ``romeo eval door --seed 0``: stand-off 4.0 cm, hinge left
+    assert spec.handle.standoff < 0.045
+    flipped = DoorAppConfig(arm="right_arm", plan_flipped_tilts=tuple(math.radians(a) for a in (-105, -120, -90, -135)))
     with open_robot("pybullet", world=spec, seed=int(spec.seed)) as robot:
-        res = DoorOpeningApp(robot).run()  # the usual hand alone: its fingers would meet the door, or miss
+        res = DoorOpeningApp(robot, RIGHT).run()  # the usual hand alone: its fingers would meet the door, or miss
         assert res.failed_phase == "approach" and "no hand orientation" in res.failure_reason, res.one_line()
     with open_robot("pybullet", world=spec, seed=int(spec.seed)) as robot:
         res = DoorOpeningApp(robot, flipped).run()
@@ -171,8 +189,9 @@ def test_backing_off_and_going_to_rest_leave_the_door_where_the_pull_left_it():
 
 
 def test_a_push_that_runs_out_of_reach_lets_go_and_the_fist_presses_the_door_shut():
-    # door 2 of ``romeo eval door --seed 0``: the held handle can be pushed back only to ~9 deg
-    spec = door_for(0, 2, [])
+    # door 2 of ``romeo eval door --seed 0``, the right hand across: the held handle can be pushed back
+    # only to ~9 deg
+    spec = across(door_for(0, 2, []))
     hinge: dict[str, float] = {}
     with open_robot("pybullet", world=spec, seed=int(spec.seed)) as robot:
         gt = robot.ground_truth
@@ -180,7 +199,7 @@ def test_a_push_that_runs_out_of_reach_lets_go_and_the_fist_presses_the_door_shu
         def on_phase(name: str, event: str, detail: str) -> None:
             hinge[f"{name} {event}"] = gt.hinge_angle()
 
-        res = DoorOpeningApp(robot, on_phase=on_phase).run(close=True)
+        res = DoorOpeningApp(robot, RIGHT, on_phase=on_phase).run(close=True)
         push = next(p.detail for p in res.phases if p.name == "push" and p.outcome == "ok")
         assert res.success and res.close_success, res.one_line()
         assert "pressed shut" in push, push

@@ -41,7 +41,7 @@ from romeo_sdk.control.motion import ArmLoop
 from romeo_sdk.control.pbvs import PBVSConfig, servo
 from romeo_sdk.control.posture import drive_to
 from romeo_sdk.errors import RomeoError
-from romeo_sdk.geometry import make_T, pose_error
+from romeo_sdk.geometry import make_T, pose_error, so3_exp
 from romeo_sdk.parts.camera import T_frame_optical
 from romeo_sdk.perception import make_localizer
 
@@ -69,15 +69,10 @@ class DoorOpeningApp:
                  ) -> None:
         self.robot = robot
         self.cfg = config or DoorAppConfig()
-        prof = robot.profile
-        self.arm_name = self.cfg.arm or next(iter(prof.arms))
-        self.hand_name = self.cfg.hand or next(iter(prof.grippers))
-        self.arm = robot.arms[self.arm_name]
-        self.hand = robot.grippers[self.hand_name]
+        self._use_arm(self.cfg.arm or next(iter(robot.profile.arms)))
         self.head = next(iter(robot.heads.values()), None)
         self.camera = next(iter(robot.cameras.values()))
         self.clock = robot.clock
-        self.grip_spec = prof.grippers[self.hand_name]
         self.on_phase = on_phase
         self.before_phase = before_phase  # --step: wait for a key press
         self.on_tick = on_tick  # called every control tick with the phase name (tests inject faults here)
@@ -92,9 +87,8 @@ class DoorOpeningApp:
         self.turn_attempts = 0
         self.turned = 0.0
         self.turn_plan = self.cfg.turn_angle  # rad the unlatch turns the lever (the plan may shorten it)
-        self.tilt, self.yaw = self.cfg.palm_tilt, self.cfg.palm_yaw
+        self.tilt, self.yaw = self.cfg.palm_tilt, self.cfg.palm_yaw * self.yaw_sign
         self.grip_fraction = self.cfg.grip_fraction
-        self.grip_center = np.asarray(self.grip_spec.grasp_region_center, float)
         self.q_plan: list[dict[str, float]] = []
         self.closed_door: DoorGeometry | None = None  # the handle as perceived on the closed door (for --close)
         # closing by pressing: the fist's orientation, the panel point (closed door) and how far the fist
@@ -102,6 +96,46 @@ class DoorOpeningApp:
         self.press: tuple[np.ndarray, np.ndarray, float] | None = None
         self.q_press: list[dict[str, float]] = []
         self.ik = KinematicIK(robot.model, margin=self.cfg.plan_margin)
+
+    def _use_arm(self, name: str) -> None:
+        """Use arm ``name`` and its hand from now on (before anything has moved it)."""
+        prof = self.robot.profile
+        if name not in self.robot.arms:
+            raise RomeoError(f"the door app's arm '{name}': robot '{prof.name}' has the arms "
+                             f"{', '.join(self.robot.arms)}")
+        self.arm_name = name
+        self.arm = self.robot.arms[name]
+        self.hand_name = self.cfg.hand or prof.hand_of(name)
+        self.hand = self.robot.grippers[self.hand_name]
+        self.grip_spec = prof.grippers[self.hand_name]
+        self.grip_center = np.asarray(self.grip_spec.grasp_region_center, float)
+        # the configuration's hand yaws are a right hand's: a left hand's tip frame is its mirror
+        # image with z reversed (see the profile), so the same grasp, mirrored, has the yaw negated
+        self.yaw_sign = -1.0 if self.arm.spec.side == "left" else 1.0
+        self.loop = None
+
+    def _arms_to_try(self) -> list[str]:
+        """The arm in use, then (when the configuration names none) the profile's other arms with a side."""
+        if self.cfg.arm is not None:
+            return [self.arm_name]
+        return [self.arm_name] + [n for n, a in self.robot.profile.arms.items() if n != self.arm_name and a.side]
+
+    def _arm_for_hinge(self) -> None:
+        """With no arm configured, the arm on the perceived hinge's side.
+
+        The handle's arc on a door opened toward the robot then runs away from
+        the body, where the arm can follow it: the right arm opened 0.42 of
+        right-hinge doors and 0.16 of left-hinge ones, where the arc crosses in
+        front of the chest and the trunk turn that would help swings the body
+        into the panel.
+        """
+        if self.cfg.arm is not None or self.door is None:
+            return
+        side = "left" if self.door.toward_hinge[1] > 0 else "right"  # base y is the robot's left
+        match = [n for n, a in self.robot.profile.arms.items() if a.side == side]
+        if match and match[0] != self.arm_name:
+            self._use_arm(match[0])
+            self.tilt, self.yaw = self.cfg.palm_tilt, self.cfg.palm_yaw * self.yaw_sign
 
     # ============================================================ running
     def run(self, close: bool = False) -> EpisodeResult:
@@ -324,12 +358,11 @@ class DoorOpeningApp:
         c0 = np.asarray(self.grip_spec.grasp_region_center, float)
         half = np.asarray(self.grip_spec.grasp_region_half_extents, float)
         turn_angles = (cfg.turn_angle, *cfg.plan_short_turns)
-        postures = self.robot.profile.postures
-        seeds = [start] + [{**start, **{j: v for j, v in postures[name].items() if j in joints}}
-                           for name in cfg.plan_seed_postures if name in postures]
+        seeds = [start] + [{**start, **q} for q in self._seed_postures()]
         # the usual hand (fingers into the door) from every seed first, then the hand turned over
-        families = [((0.0,), cfg.plan_tilts, cfg.plan_yaws),
-                    (cfg.plan_flipped_palm_gaps, cfg.plan_flipped_tilts, cfg.plan_flipped_yaws)]
+        ys = self.yaw_sign
+        families = [((0.0,), cfg.plan_tilts, tuple(ys * y for y in cfg.plan_yaws)),
+                    (cfg.plan_flipped_palm_gaps, cfg.plan_flipped_tilts, tuple(ys * y for y in cfg.plan_flipped_yaws))]
         candidates = ((k, seed, frac, depth, gap, tilt, yaw) for k, (gaps, tilts, yaws) in enumerate(families)
                       for seed, frac, depth, gap, tilt, yaw in itertools.product(
                           seeds, cfg.plan_grip_fractions, cfg.plan_finger_depths, gaps, tilts, yaws))
@@ -398,18 +431,26 @@ class DoorOpeningApp:
         return DoorGeometry.offset_pose(self._over_pose(door), toward=door.normal, distance=back)
 
     def _posture(self, name: str) -> dict[str, float]:
-        post = self.robot.profile.postures.get(name, {})
+        """The arm's joints in its posture of role ``name`` (see ``ArmSpec.postures``)."""
+        post = self.robot.profile.postures.get(self.arm.spec.posture_name(name), {})
         return {j: post.get(j, 0.0) for j in self.arm.joint_names}
+
+    def _seed_postures(self) -> list[dict[str, float]]:
+        """The arm's joints in each of ``plan_seed_postures`` the profile has (for this arm)."""
+        postures, spec = self.robot.profile.postures, self.arm.spec
+        return [{j: v for j, v in postures[spec.posture_name(n)].items() if j in self.arm.joint_names}
+                for n in self.cfg.plan_seed_postures if spec.posture_name(n) in postures]
 
     # ============================================================ phases
     def _phase_look(self) -> str:
         return self._look(0.0)
 
-    def _look(self, pan: float) -> str:
-        """Head to the profile's look posture, panned by ``pan`` rad on its first joint."""
+    def _look(self, pan: float, arm: str | None = None) -> str:
+        """Head to the look posture of ``arm`` (the one in use), panned by ``pan`` rad on its first joint."""
         if self.head is None:
             return "no head: the camera looks where it is mounted"
-        look = self.robot.profile.postures.get("look_door", {})
+        spec = self.robot.profile.arms[arm or self.arm_name]
+        look = self.robot.profile.postures.get(spec.posture_name("look_door"), {})
         targets = {j: v for j, v in look.items() if j in self.head.joint_names}
         first = self.head.joint_names[0]
         targets[first] = targets.get(first, 0.0) + pan
@@ -430,7 +471,7 @@ class DoorOpeningApp:
         q_head = self.ik.positions(aimed)
         if self.door_angle:
             # the head turned toward a door opened toward the robot must not meet its panel
-            body = tuple(self.robot.profile.whole_body.self_collision_against)
+            body = tuple(self.arm.spec.self_collision_against)
             arm = self._arm_q()
             now = self._panel_gaps(arm, body)
             there = self._panel_gaps({**arm, **q_head}, body)
@@ -456,15 +497,18 @@ class DoorOpeningApp:
     def _phase_localize(self) -> str:
         """Localize; with no handle in view, pan the head (bounded) and look again."""
         reasons: list[str] = []
-        for k, pan in enumerate(self.cfg.look_pans):
+        views = [(pan, arm) for pan in self.cfg.look_pans for arm in self._arms_to_try()]
+        for k, (pan, arm) in enumerate(views):
             if k > 0:
-                self._event("localize", "note", f"nothing usable in view; panning the head by {pan:+.2f} rad")
-                self._look(pan)
+                where = f" toward the {self.robot.profile.arms[arm].side or arm} side" if arm != views[0][1] else ""
+                self._event("localize", "note", f"nothing usable in view; head{where}, panned by {pan:+.2f} rad")
+                self._look(pan, arm)
             done = self._localize_here(reasons)
             if done is not None:
-                return done
+                self._arm_for_hinge()
+                return f"{done}; {self.arm_name}" if self.cfg.arm is None else done
         why = max(set(reasons), key=reasons.count) if reasons else "estimates did not agree"
-        raise PhaseError(f"no handle found in {len(self.cfg.look_pans)} head poses: {why}")
+        raise PhaseError(f"no handle found in {len(views)} head poses: {why}")
 
     def _localize_here(self, reasons: list[str]) -> str | None:
         self.localizer.reset()
@@ -675,6 +719,11 @@ class DoorOpeningApp:
             if not opening:
                 lead = -min(cfg.pull_lead, max(held, 0.004))
             T_goal = d.swing(lead, self.hinge_radius) @ T_now
+            # the hand turns only with the door: its orientation is the reference's swung by the
+            # door's turn so far, so whatever else it picked up (a posture pull, the lever's spring)
+            # is taken back out instead of carried on tick after tick (the lever, let back to rest,
+            # was turned down again by 40 deg and the door pushed shut: eval door 6, left hand)
+            T_goal[:3, :3] = so3_exp(d.open_axis() * (held + lead)) @ T_ref[:3, :3]
             res = loop.wbc.step_pose(T_goal, limit_speed=True)
             if not res.ok:
                 self.arm.stop()
@@ -713,27 +762,32 @@ class DoorOpeningApp:
         tip = loop.wbc.arm.tip_frame
         joints = self.arm.joint_names
         steps = max(1, math.ceil(abs(delta) / 0.05))
-        best, q_ref = -1.0, now
-        # walk the arc from where the arm is; if that stalls short, from the plan's end-of-arc
-        # configuration too (the walk from a wrist that the lever's turn left at an odd angle can
-        # stall in a local minimum the planned configuration is clear of)
+        lo, hi = self.ik.limits(joints)
+        best, q_ref, room = -1.0, now, -math.inf
+        # Walk the arc from where the arm is and from the plan's end-of-arc configuration (the walk
+        # from a wrist that the lever's turn left at an odd angle can stall in a local minimum the
+        # planned configuration is clear of), each drawn toward its start in the null space: the
+        # arm carried on along the arc, not some other configuration of it. The QP is drawn there,
+        # and one the walk had drifted to (the wrist yaw from one limit to the other) made it swing
+        # the arm away from the door it held (eval door 27, left hand). Of the walks that get
+        # furthest, the one that ends furthest from the joint limits.
         for seed in [now, *self.q_plan[-1:]]:
             self.ik.set(seed)
             q, done, step = now, 0.0, delta / steps
             while abs(done) < abs(delta) - 1e-9 and abs(step) > abs(delta) / steps / 4 - 1e-12:
                 q_last = self.ik.positions(joints)
                 T = self.door.swing(done + step, self.hinge_radius) @ T_now
-                self.ik.reach(tip, joints, T, rot_weight=1.0, iterations=100)
+                self.ik.reach(tip, joints, T, rot_weight=1.0, iterations=100, stay=0.2)
                 pe, oe = pose_error(self.ik.T_base(tip), T)
                 if pe <= 0.004 and oe <= math.radians(3):
                     done, q = done + step, self.ik.positions(joints)
                 else:
                     self.ik.set(q_last)
                     step /= 2
-            if abs(done) > best + 1e-6:
-                best, q_ref = abs(done), q
-            if abs(done) >= abs(delta) - 1e-9:
-                break
+            qv = np.array([q[j] for j in joints])
+            margin = float(np.min(np.minimum(qv - lo, hi - qv)))
+            if abs(done) > best + 1e-6 or (abs(done) > best - 1e-6 and margin > room):
+                best, q_ref, room = abs(done), q, margin
         loop.wbc.reset_posture(q_ref)
         loop.wbc.set_posture_weight(self.cfg.arc_posture_weight)
         return best
@@ -793,6 +847,9 @@ class DoorOpeningApp:
         T0 = self._loop().sync()
         back = -d.turn_sign() * self.turned
         T = self.cfg.turn_time_s * 0.6
+        # the posture that draws the QP is the arc's end for the turned hand: toward the unturned
+        # hand instead, or it drags the wrist to the far end of its range on the way back
+        self._posture_toward(rotation_about_line(axis_n, axis_p, back) @ T0)
         self._follow(lambda t: rotation_about_line(axis_n, axis_p, back * min(1.0, t / T)) @ T0, T + 0.2,
                      self._check_grasp)
 
@@ -865,7 +922,7 @@ class DoorOpeningApp:
             return float(np.min(g)) if len(g) else math.inf
 
         out = []
-        for link in (self.robot.profile.whole_body.self_collision_links if links is None else links):
+        for link in (self.arm.spec.self_collision_links if links is None else links):
             T = self.ik.T_base(link)
             hull = wbc.hull_points(link)
             out.append(gap(hull @ T[:3, :3].T + T[:3, 3] if len(hull) else T[None, :3, 3]))
@@ -888,7 +945,7 @@ class DoorOpeningApp:
         the turn is bounded, in the QP and in the IK alike.
         """
         loop = self._loop()
-        body = tuple(self.robot.profile.whole_body.self_collision_against)
+        body = tuple(self.arm.spec.self_collision_against)
         # the head as the IK model holds it at neutral, not where the look posture turned it: with
         # the head's true pose this bound cost 3 of 55 opened doors their pull (measured)
         q = {**self._arm_q(), **{j: 0.0 for j in (self.head.joint_names if self.head else ())}}
@@ -921,7 +978,7 @@ class DoorOpeningApp:
         close beside a door opened toward the body, the smaller one; an item
         that starts nearer may come no nearer than it starts (less 5 mm).
         """
-        nl = len(self.robot.profile.whole_body.self_collision_links)
+        nl = len(self.arm.spec.self_collision_links)
         margin = np.full(len(g0), self.cfg.finger_panel_margin if fingers else 0.0)
         margin[:nl] = self.cfg.panel_margin if fingers else 0.0
         return np.minimum(margin, g0 - 0.005)
@@ -933,13 +990,13 @@ class DoorOpeningApp:
         ``fingers=False`` checks the arm's hulls and the hand frame only, with no
         margin: the last resort when no path keeps the fingers' margin too.
         """
-        nl = len(self.robot.profile.whole_body.self_collision_links)
+        nl = len(self.arm.spec.self_collision_links)
         n_items = nl + 1 if not fingers else None
         floor = self._panel_floor(self._panel_gaps(q0)[:n_items], fingers)
         # a whole-body joint (the trunk) that moves swings the head and the other arm too: on eval
         # door 105 the trunk turning back to rest brought the head against the panel
         moved = [j for j in self._loop().wbc.arm.whole_body_joints if abs(q1[j] - q0[j]) > 1e-3]
-        body = tuple(self.robot.profile.whole_body.self_collision_against) if moved else ()
+        body = tuple(self.arm.spec.self_collision_against) if moved else ()
         if body:
             g_body = self._panel_gaps(q0, body)
             floor_body = np.minimum(self.cfg.body_panel_margin if fingers else 0.0, g_body - 0.005)
@@ -998,8 +1055,7 @@ class DoorOpeningApp:
         """Joint-space waypoints from ``q`` to ``goal`` clear of the panel: straight, or via one known configuration."""
         if self._path_clear(q, goal):
             return [goal]
-        vias = [self._posture(name) for name in ("ready", *self.cfg.plan_seed_postures)
-                if name in self.robot.profile.postures]
+        vias = [self._posture("ready"), *({**self._posture("ready"), **q} for q in self._seed_postures())]
         for via in [*vias, *reversed(self.q_plan or [])]:
             if self._path_clear(q, via) and self._path_clear(via, goal):
                 return [via, goal]
@@ -1122,12 +1178,11 @@ class DoorOpeningApp:
         corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
         tip, joints = self._loop().wbc.arm.tip_frame, self.arm.joint_names
         start = {**self._arm_q(), **self._posture("ready")}
-        postures = self.robot.profile.postures
-        seeds = [start] + [{**start, **{j: v for j, v in postures[name].items() if j in joints}}
-                           for name in cfg.plan_seed_postures if name in postures]
+        seeds = [start] + [{**start, **q} for q in self._seed_postures()]
         up = d.door_up()
         best = None
-        for (u, h), tilt, yaw, seed in itertools.product(cfg.press_points, cfg.press_tilts, cfg.press_yaws, seeds):
+        yaws = tuple(self.yaw_sign * y for y in cfg.press_yaws)
+        for (u, h), tilt, yaw, seed in itertools.product(cfg.press_points, cfg.press_tilts, yaws, seeds):
             R = d.grasp_pose(0.0, tilt, np.zeros(3), yaw)[:3, :3]
             P = d.axis_point + d.toward_hinge * u + up * h
             front = float(np.max(corners @ R.T @ -d.normal))  # the fist's reach past the tip, into the door

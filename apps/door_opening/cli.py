@@ -16,6 +16,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--handles", help="folder of mesh-handle folders to mix into random doors")
     p.add_argument("--seed", type=int, default=None, help="backend seed (default: the door seed)")
     p.add_argument("--close", action="store_true", help="close the door again after opening it")
+    p.add_argument("--arm", help="the profile's arm to use, e.g. right_arm (default: the arm on the side of the "
+                                 "hinge the robot perceives)")
     p.add_argument("--record", help="record the run to this MCAP file (opens in Foxglove)")
     p.add_argument("--gui", action="store_true", help="show the PyBullet window")
     p.add_argument("--step", action="store_true", help="wait for Enter before each phase (as the 2017 demo's clicks)")
@@ -67,7 +69,7 @@ def replayer(app_meta: dict[str, str], overrides: dict):
 
 
 def run(args: argparse.Namespace) -> int:
-    from apps.door_opening import CLOSE_PHASES, OPEN_PHASES, DoorOpeningApp
+    from apps.door_opening import CLOSE_PHASES, OPEN_PHASES, DoorAppConfig, DoorOpeningApp
     from romeo_sdk.cli.main import door_from_args
     from romeo_sdk.figures import write_figures
     from romeo_sdk.registry import open_robot
@@ -90,7 +92,10 @@ def run(args: argparse.Namespace) -> int:
             bar.clear()
             input(f"next phase: {name} - press Enter ")
 
-        app = DoorOpeningApp(robot, on_phase=on_phase, before_phase=before if args.step else None)
+        if args.arm is not None and args.arm not in robot.arms:
+            raise RomeoError(f"--arm {args.arm}: robot '{robot.profile.name}' has the arms {', '.join(robot.arms)}")
+        app = DoorOpeningApp(robot, DoorAppConfig(arm=args.arm), on_phase=on_phase,
+                             before_phase=before if args.step else None)
         result = app.run(close=args.close)
         bar.close()
         report = robot.hardware.replay_report() if hasattr(robot.hardware, "replay_report") else None

@@ -68,14 +68,16 @@ def run_bench(args: argparse.Namespace) -> int:
     out: dict[str, float | str] = {}
     with open_robot(args.backend, world=spec, seed=0) as robot:
         prof = robot.profile
-        robot.head.set_targets(prof.posture("look_door", robot.head.joint_names), speed=0.6)
-        drive_to(robot.right_arm, robot.clock, prof.posture("ready", robot.right_arm.joint_names), timeout=2.5)
+        spec_arm = prof.arm_on(spec.robot.shoulder)  # the arm the door's placement is for
+        arm = robot.arms[spec_arm.name]
+        robot.head.set_targets(prof.posture(spec_arm.posture_name("look_door"), robot.head.joint_names), speed=0.6)
+        drive_to(arm, robot.clock, prof.posture(spec_arm.posture_name("ready"), arm.joint_names), timeout=2.5)
         robot.clock.sleep(0.5)
         frame = robot.camera.read()
         hand_px = None
         gt = robot.ground_truth
         if gt is not None:  # check the claim "robot in view": project the hand into the image
-            p = np.linalg.inv(frame.T_base_camera) @ gt.T_base_hand()[:, 3]
+            p = np.linalg.inv(frame.T_base_camera) @ gt.T_base_hand(spec_arm.name)[:, 3]
             k = frame.intrinsics
             if p[2] > 0:
                 hand_px = (k.fx * p[0] / p[2] + k.cx, k.fy * p[1] / p[2] + k.cy)

@@ -18,9 +18,11 @@ from tests.conftest import mesh_handle_dirs
 
 
 def _head_camera_view(spec: DoorSpec, seed: int = 0, frames: int = 4):
-    """What the robot sees in its look_door posture, plus the true handle in the camera frame."""
+    """What the robot sees in the look_door posture of the arm on the side it stands for, plus the
+    true handle in the camera frame."""
     with open_robot("pybullet", world=spec, seed=seed) as r:
-        r.head.set_targets(r.profile.posture("look_door", r.head.joint_names), speed=0.5)
+        arm = r.profile.arm_on(spec.robot.shoulder)
+        r.head.set_targets(r.profile.posture(arm.posture_name("look_door"), r.head.joint_names), speed=0.5)
         r.clock.sleep(1.5)
         gt = r.ground_truth
         T_base_cam = r.camera.T_base_camera()

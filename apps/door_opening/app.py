@@ -41,7 +41,7 @@ from romeo_sdk.control.motion import ArmLoop
 from romeo_sdk.control.pbvs import PBVSConfig, servo
 from romeo_sdk.control.posture import drive_to
 from romeo_sdk.errors import RomeoError
-from romeo_sdk.geometry import make_T, pose_error, so3_exp
+from romeo_sdk.geometry import make_T, pose_error
 from romeo_sdk.parts.camera import T_frame_optical
 from romeo_sdk.perception import make_localizer
 
@@ -719,11 +719,6 @@ class DoorOpeningApp:
             if not opening:
                 lead = -min(cfg.pull_lead, max(held, 0.004))
             T_goal = d.swing(lead, self.hinge_radius) @ T_now
-            # the hand turns only with the door: its orientation is the reference's swung by the
-            # door's turn so far, so whatever else it picked up (a posture pull, the lever's spring)
-            # is taken back out instead of carried on tick after tick (the lever, let back to rest,
-            # was turned down again by 40 deg and the door pushed shut: eval door 6, left hand)
-            T_goal[:3, :3] = so3_exp(d.open_axis() * (held + lead)) @ T_ref[:3, :3]
             res = loop.wbc.step_pose(T_goal, limit_speed=True)
             if not res.ok:
                 self.arm.stop()
@@ -762,32 +757,27 @@ class DoorOpeningApp:
         tip = loop.wbc.arm.tip_frame
         joints = self.arm.joint_names
         steps = max(1, math.ceil(abs(delta) / 0.05))
-        lo, hi = self.ik.limits(joints)
-        best, q_ref, room = -1.0, now, -math.inf
-        # Walk the arc from where the arm is and from the plan's end-of-arc configuration (the walk
-        # from a wrist that the lever's turn left at an odd angle can stall in a local minimum the
-        # planned configuration is clear of), each drawn toward its start in the null space: the
-        # arm carried on along the arc, not some other configuration of it. The QP is drawn there,
-        # and one the walk had drifted to (the wrist yaw from one limit to the other) made it swing
-        # the arm away from the door it held (eval door 27, left hand). Of the walks that get
-        # furthest, the one that ends furthest from the joint limits.
+        best, q_ref = -1.0, now
+        # walk the arc from where the arm is; if that stalls short, from the plan's end-of-arc
+        # configuration too (the walk from a wrist that the lever's turn left at an odd angle can
+        # stall in a local minimum the planned configuration is clear of)
         for seed in [now, *self.q_plan[-1:]]:
             self.ik.set(seed)
             q, done, step = now, 0.0, delta / steps
             while abs(done) < abs(delta) - 1e-9 and abs(step) > abs(delta) / steps / 4 - 1e-12:
                 q_last = self.ik.positions(joints)
                 T = self.door.swing(done + step, self.hinge_radius) @ T_now
-                self.ik.reach(tip, joints, T, rot_weight=1.0, iterations=100, stay=0.2)
+                self.ik.reach(tip, joints, T, rot_weight=1.0, iterations=100)
                 pe, oe = pose_error(self.ik.T_base(tip), T)
                 if pe <= 0.004 and oe <= math.radians(3):
                     done, q = done + step, self.ik.positions(joints)
                 else:
                     self.ik.set(q_last)
                     step /= 2
-            qv = np.array([q[j] for j in joints])
-            margin = float(np.min(np.minimum(qv - lo, hi - qv)))
-            if abs(done) > best + 1e-6 or (abs(done) > best - 1e-6 and margin > room):
-                best, q_ref, room = abs(done), q, margin
+            if abs(done) > best + 1e-6:
+                best, q_ref = abs(done), q
+            if abs(done) >= abs(delta) - 1e-9:
+                break
         loop.wbc.reset_posture(q_ref)
         loop.wbc.set_posture_weight(self.cfg.arc_posture_weight)
         return best

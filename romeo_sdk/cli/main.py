@@ -67,9 +67,10 @@ def cmd_snapshot(args: argparse.Namespace) -> int:
     est = None
     with open_robot(args.backend, world=spec, seed=args.seed, record=args.record) as robot:
         prof, clock = robot.profile, robot.clock
-        head, arm, cam = robot.head, robot.right_arm, robot.camera
-        head.set_targets(prof.posture("look_door", head.joint_names), speed=0.5)
-        ready = prof.posture("ready", arm.joint_names)
+        spec_arm = prof.arm_on(spec.robot.shoulder)  # the arm the door's placement is for
+        head, arm, cam = robot.head, robot.arms[spec_arm.name], robot.camera
+        head.set_targets(prof.posture(spec_arm.posture_name("look_door"), head.joint_names), speed=0.5)
+        ready = prof.posture(spec_arm.posture_name("ready"), arm.joint_names)
         cam.set_resolution(args.resolution)
         total = 4.0
         with tqdm(total=total, desc="settling the scene", unit="sim s", file=sys.stderr,

@@ -52,16 +52,10 @@ class KinematicIK:
         return J[:, cols]
 
     def reach(self, frame: str, joints, T_target: np.ndarray, rot_weight: float = 0.3,
-              iterations: int = 200, stay: float = 0.0) -> float:
-        """Move ``joints`` so ``frame`` approaches ``T_target`` (base frame); returns the position error.
-
-        ``stay`` (0-1): in the task's null space, draw the joints back toward where the solve
-        started by this share per iteration. A redundant arm's solve otherwise drifts through
-        its null space, and a small step of the hand can end in a distant configuration.
-        """
+              iterations: int = 200) -> float:
+        """Move ``joints`` so ``frame`` approaches ``T_target`` (base frame); returns the position error."""
         pin = self.pin
         idx = self._idx(joints)
-        q_start = self.q[idx].copy()
         lo = self.model.lowerPositionLimit[idx] + self.margin
         hi = self.model.upperPositionLimit[idx] - self.margin
         for k, n in enumerate(joints):
@@ -82,10 +76,7 @@ class KinematicIK:
             if len(window) > STALL_WINDOW and window[-STALL_WINDOW - 1] - window[-1] < STALL_GAIN:
                 break
             J = W @ self._jacobian(frame, idx)
-            J_pinv = J.T @ np.linalg.inv(J @ J.T + 1e-3 * np.eye(6))
-            dq = J_pinv @ e
-            if stay > 0.0:
-                dq += (np.eye(len(idx)) - J_pinv @ J) @ (stay * (q_start - self.q[idx]))
+            dq = J.T @ np.linalg.solve(J @ J.T + 1e-3 * np.eye(6), e)
             self.q[idx] = np.clip(self.q[idx] + np.clip(dq, -0.2, 0.2), lo, hi)
         return float(np.linalg.norm(T_target[:3, 3] - self.T_base(frame)[:3, 3]))
 
@@ -109,11 +100,6 @@ class KinematicIK:
             dq = J.T @ np.linalg.solve(J @ J.T + 1e-3 * np.eye(3), w)
             self.q[idx] = np.clip(self.q[idx] + np.clip(dq, -0.2, 0.2), lo, hi)
         return ang
-
-    def limits(self, joints) -> tuple[np.ndarray, np.ndarray]:
-        """The URDF position limits of ``joints`` (without the margin or any task's bounds)."""
-        idx = self._idx(joints)
-        return self.model.lowerPositionLimit[idx].copy(), self.model.upperPositionLimit[idx].copy()
 
     def positions(self, joints) -> dict[str, float]:
         return {n: float(self.q[i]) for n, i in zip(joints, self._idx(joints), strict=True)}

@@ -174,8 +174,7 @@ def _hand_scene(robot, gt, T_world_base, hp, view: View):
 
     prof = robot.profile
     # the hand the door app would use: the arm on the side the robot stands for
-    arms = list(prof.arms.values())
-    arm = next((a for a in arms if a.side == view.spec.robot.shoulder), arms[0])
+    arm = prof.arm_on(view.spec.robot.shoulder)
     head = next(iter(prof.heads.values()))
     camspec = next(iter(prof.cameras.values()))
     g = prof.grippers[prof.hand_of(arm.name)]

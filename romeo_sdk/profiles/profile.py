@@ -176,6 +176,10 @@ class RobotProfile:
                  for a in arm.self_collision_links for b in arm.self_collision_against]
         return tuple(dict.fromkeys(pairs))
 
+    def arm_on(self, side: str) -> ArmSpec:
+        """The arm on ``side`` of the body (``left`` or ``right``), or the profile's first."""
+        return next((a for a in self.arms.values() if a.side == side), next(iter(self.arms.values())))
+
     def hand_of(self, arm: str) -> str:
         """The gripper of ``arm``: the one it names, or the profile's first."""
         return self.arms[arm].hand or next(iter(self.grippers))

@@ -332,8 +332,7 @@ class PyBulletHardware(Hardware):
         shoulder of the profile's arm on the spec's side (or its first arm), the robot facing
         the door (-x_D) turned by ``yaw``."""
         s = self.spec
-        arms = list(self.profile.arms.values())
-        arm = next((a for a in arms if a.side == s.robot.shoulder), arms[0])
+        arm = self.profile.arm_on(s.robot.shoulder)
         T0 = pose_to_T(*self.p.getBasePositionAndOrientation(self.robot))
         shoulder_b = (inv_T(T0) @ self._T_world_link(arm.joints[0]))[:3, 3]
         sole_b = (inv_T(T0) @ self._T_world_link(self.profile.model.floor_frame))[:3, 3]

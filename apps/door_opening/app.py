@@ -87,7 +87,6 @@ class DoorOpeningApp:
         self.turn_attempts = 0
         self.turned = 0.0
         self.turn_plan = self.cfg.turn_angle  # rad the unlatch turns the lever (the plan may shorten it)
-        self.tilt, self.yaw = self.cfg.palm_tilt, self.cfg.palm_yaw * self.yaw_sign
         self.grip_fraction = self.cfg.grip_fraction
         self.q_plan: list[dict[str, float]] = []
         self.closed_door: DoorGeometry | None = None  # the handle as perceived on the closed door (for --close)
@@ -112,6 +111,7 @@ class DoorOpeningApp:
         # the configuration's hand yaws are a right hand's: a left hand's tip frame is its mirror
         # image with z reversed (see the profile), so the same grasp, mirrored, has the yaw negated
         self.yaw_sign = -1.0 if self.arm.spec.side == "left" else 1.0
+        self.tilt, self.yaw = self.cfg.palm_tilt, self.cfg.palm_yaw * self.yaw_sign
         self.loop = None
 
     def _arms_to_try(self) -> list[str]:
@@ -135,7 +135,6 @@ class DoorOpeningApp:
         match = [n for n, a in self.robot.profile.arms.items() if a.side == side]
         if match and match[0] != self.arm_name:
             self._use_arm(match[0])
-            self.tilt, self.yaw = self.cfg.palm_tilt, self.cfg.palm_yaw * self.yaw_sign
 
     # ============================================================ running
     def run(self, close: bool = False) -> EpisodeResult:

@@ -378,12 +378,11 @@ class WholeBodyController:
         r = self.robot
         names = self.joint_names
         nj = len(names)
-        q0 = q_meas
         self.hand.T_world_frame = T_step
         # the posture pull is rate-limited like the hand target: asked for in full every tick,
         # it would outweigh a hand that only moves a millimetre per tick
         self.posture.set_joints({n: q + self.config.posture_rate * (self.q_ref[n] - q)
-                                 for n, q in zip(names, q0, strict=True)})
+                                 for n, q in zip(names, q_meas, strict=True)})
         if self.gaze_task is not None and gaze_target is not None:
             cam = r.get_T_world_frame(self.profile.whole_body.gaze_frame)[:3, 3]
             d = np.asarray(gaze_target, float) - cam
@@ -394,7 +393,7 @@ class WholeBodyController:
         except RuntimeError as e:  # placo's QPError: the hard constraints cannot all hold
             self.set_state(dict(zip(names, q_meas, strict=True)), h0)
             return ControlResult(False, names, np.zeros(len(names)), reason=f"QP infeasible: {e}; "
-                                 f"active constraints: {', '.join(self._active(q0)) or 'none found'}",
+                                 f"active constraints: {', '.join(self._active(q_meas)) or 'none found'}",
                                  solve_s=time.perf_counter() - t0)
         dt_solve = time.perf_counter() - t0
         r.update_kinematics()

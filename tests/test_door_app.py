@@ -162,11 +162,12 @@ def test_a_lever_the_arm_cannot_turn_all_the_way_is_turned_as_far_as_it_reaches_
 
 
 def test_a_lever_the_arm_cannot_turn_at_all_is_refused_before_the_arm_moves():
-    # door 28 of ``romeo eval door --seed 0``: a left hinge, a short lever close to the door
+    # door 28 of ``romeo eval door --seed 0``: a left hinge, a short lever close to the door, the
+    # usual hand only (the hand turned over grasps and turns this one, then cannot pull it across the body)
     spec = across(door_for(0, 28, []))
     with open_robot("pybullet", world=spec, seed=int(spec.seed)) as robot:
         q0 = robot.right_arm.state().position
-        res = DoorOpeningApp(robot, RIGHT).run()
+        res = DoorOpeningApp(robot, replace(RIGHT, plan_flipped_tilts=())).run()
         assert res.failed_phase == "approach" and "can turn the lever" in res.failure_reason, res.one_line()
         # the arm never set off for the door (an approach moves joints by a radian; this is the abort's settling)
         assert np.max(np.abs(robot.right_arm.state().position - q0)) < 0.05
@@ -176,12 +177,12 @@ def test_a_lever_the_arm_cannot_turn_at_all_is_refused_before_the_arm_moves():
 def test_a_lever_too_close_to_the_door_for_the_usual_hand_opens_with_the_hand_turned_over():
     spec = door_for(0, 183, [])  # door 183 of ``romeo eval door --seed 0``: stand-off 4.0 cm, hinge left
     assert spec.handle.standoff < 0.045 and spec.hinge_side == "left"
-    flipped = DoorAppConfig(plan_flipped_tilts=tuple(math.radians(a) for a in (-105, -120, -90, -135)))
+    usual_only = DoorAppConfig(plan_flipped_tilts=())
     with open_robot("pybullet", world=spec, seed=int(spec.seed)) as robot:
-        res = DoorOpeningApp(robot).run()  # the usual hand alone: its fingers would meet the door, or miss
+        res = DoorOpeningApp(robot, usual_only).run()  # its fingers would meet the door, or miss the grip
         assert res.failed_phase == "approach" and "no hand orientation" in res.failure_reason, res.one_line()
     with open_robot("pybullet", world=spec, seed=int(spec.seed)) as robot:
-        res = DoorOpeningApp(robot, flipped).run()
+        res = DoorOpeningApp(robot).run()  # the default plans the hand turned over when the usual one fails
         approach = next(p.detail for p in res.phases if p.name == "approach" and p.outcome == "ok")
         tilt = float(approach.split("hand tilt ")[1].split(" deg")[0])
         assert tilt <= -90, approach

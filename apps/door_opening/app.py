@@ -94,6 +94,7 @@ class DoorOpeningApp:
         # reaches past the tip toward the door; None while the close holds the handle
         self.press: tuple[np.ndarray, np.ndarray, float] | None = None
         self.q_press: list[dict[str, float]] = []
+        self.fist = False  # the hand closed empty: _panel_gaps checks the fist's box, not the open fingers
         self.ik = KinematicIK(robot.model, margin=self.cfg.plan_margin)
 
     def _use_arm(self, name: str) -> None:
@@ -534,7 +535,7 @@ class DoorOpeningApp:
 
     def _phase_approach(self) -> str:
         plan = self._plan()
-        self.hand.set_aperture(self.grip_spec.preshape_aperture)
+        self._open_hand(self.grip_spec.preshape_aperture)
         # joint space to the planned pre-grasp configuration (the hand stays 10 cm off the door),
         # then the QP, attracted to the planned grasp configuration, for the last few cm
         if not drive_to(self.arm, self.clock, self.q_plan[0], timeout=5.0, tolerance=0.02):
@@ -573,7 +574,7 @@ class DoorOpeningApp:
         return f"{rep.outcome} at {1000 * rep.position_error:.1f} mm, {math.degrees(rep.orientation_error):.1f} deg"
 
     def _phase_over(self) -> str:
-        self.hand.set_aperture(self.grip_spec.preshape_aperture)
+        self._open_hand(self.grip_spec.preshape_aperture)
         self._ik_move(self._over_pose(self.door), "over the handle")
         return "palm over the grip"
 
@@ -708,9 +709,12 @@ class DoorOpeningApp:
                 if not opening and angle <= 0.03:
                     break
                 loop.wbc.config.max_linear_speed = speed0
-                if not tugged:
+                if not tugged and angle < cfg.tug_min_angle:
                     raise PhaseError(f"the door did not move under a pull (panel at {math.degrees(angle):.1f} deg): "
                                      f"{self._latched_why()}", retry=True)
+                if not tugged:  # a door that moved is not latched: the hand did not keep up with it
+                    raise PhaseError(f"the door moved to {math.degrees(angle):.1f} deg, then stopped before the "
+                                     f"hand had pulled it {100 * cfg.tug_distance:.0f} cm", retry=True)
                 raise PhaseError(f"the door stopped at {math.degrees(angle):.1f} deg "
                                   f"({'stalled' if now - best_t > cfg.pull_stall_s else 'timed out'}), "
                                   f"target {math.degrees(target):.0f} deg")
@@ -854,7 +858,7 @@ class DoorOpeningApp:
 
     def _phase_release(self) -> str:
         # only to the pre-shape: fully open, straight fingers would sweep into the panel behind the grip
-        self.hand.set_aperture(self.grip_spec.preshape_aperture)
+        self._open_hand(self.grip_spec.preshape_aperture)
         self.clock.sleep(self.cfg.release_wait_s)
         self._tick()
         if self.hand.aperture() < 0.9 * self.grip_spec.preshape_aperture:
@@ -864,7 +868,7 @@ class DoorOpeningApp:
     def _phase_retract(self) -> str:
         self._back_off()
         self._to_rest()  # at the pre-shape still: straight fingers would reach further toward the panel
-        self.hand.set_aperture(self.cfg.release_aperture)
+        self._open_hand(self.cfg.release_aperture)
         self._tick()
         if self.phase == "retract":
             # the hand is clear: the door must still be where the pull left it. Look at the panel
@@ -917,9 +921,29 @@ class DoorOpeningApp:
             out.append(gap(hull @ T[:3, :3].T + T[:3, 3] if len(hull) else T[None, :3, 3]))
         if links is None:
             T_tip = self.ik.T_base(wbc.arm.tip_frame)
-            fingers = np.asarray(self.grip_spec.preshape_points, float).reshape(-1, 3)
+            fingers = self._hand_points()
             out += [gap(P[None]) for P in (T_tip[:3, 3], *(fingers @ T_tip[:3, :3].T + T_tip[:3, 3]))]
         return np.array(out)
+
+    def _hand_points(self) -> np.ndarray:
+        """The hand's extremes in the tip frame as it is shaped now: the fist's box corners, else the pre-shape."""
+        if not self.fist or self.grip_spec.fist_box is None:
+            return np.asarray(self.grip_spec.preshape_points, float).reshape(-1, 3)
+        lo, hi = (np.asarray(c, float) for c in self.grip_spec.fist_box)
+        return np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
+
+    def _open_hand(self, aperture: float) -> None:
+        self.hand.set_aperture(aperture)
+        self.fist = False
+
+    def _close_fist(self, wait: bool = False) -> None:
+        """Close the empty hand: its curled fingers reach 3.6 cm less far than the pre-shape's."""
+        self.hand.set_aperture(0.0)
+        self.fist = True
+        if wait:
+            t_end = self.clock.now() + 1.5
+            while self.hand.aperture() > 0.05 and self.clock.now() < t_end:
+                self.clock.sleep(0.05)
 
     def _body_posture(self) -> dict[str, float]:
         """The joints the app never moves (the other arm), where the profile's rest posture holds them."""
@@ -1008,15 +1032,21 @@ class DoorOpeningApp:
 
         The joint-space move to rest is checked against the perceived panel,
         straight or through one of the configurations the app knows to be
-        good (the profile's ready postures, the plan's); if every way would
-        cross it, the hand first goes straight down, then straight away from
-        the panel, and the check is repeated from there.
+        good (the profile's ready postures, the plan's). Where the pre-shaped
+        fingers would sweep the panel on every way, the hand closes to a fist
+        first (its curled fingers reach 3.6 cm less far). If every way would
+        still cross it, the hand first goes straight down, then straight away
+        from the panel, and the check is repeated from there.
         """
         rest = self._posture("rest")
         tip = self._loop().wbc.arm.tip_frame
         route = [rest]
         for leg in range(3):
             found = self._route(self._arm_q(), rest)
+            if found is None and not self.fist and self.grip_spec.fist_box is not None:
+                # the pre-shaped fingers would sweep the panel: the fist reaches less far
+                self._close_fist(wait=True)
+                found = self._route(self._arm_q(), rest)
             if found is not None:
                 route = found
                 break
@@ -1102,7 +1132,7 @@ class DoorOpeningApp:
 
     def _approach_grasp(self, angle: float) -> str:
         plan = self._plan(arc=(-0.5 * angle, -angle), turn=False, back=self.cfg.close_pregrasp_back)
-        self.hand.set_aperture(self.grip_spec.preshape_aperture)
+        self._open_hand(self.grip_spec.preshape_aperture)
         T_pre = self._pregrasp_pose(self.door, self.cfg.close_pregrasp_back)
         # the planned pre-grasp configuration, in joint space (an IK from the arm at rest often
         # stalls short of it), by a way that clears the open panel; the panel check swings the
@@ -1201,7 +1231,7 @@ class DoorOpeningApp:
 
     def _approach_press(self, angle: float) -> str:
         plan = self._plan_press(angle)
-        self.hand.set_aperture(0.0)  # a fist: nothing of the hand reaches further toward the panel
+        self._close_fist(wait=True)  # nothing of the hand reaches further toward the panel
         self._drive_clear(self.q_press[0], "the fist off the open panel")
         self._ik_move(self._press_pose(angle, -self.cfg.press_back), "the fist off the open panel")
         return plan
@@ -1292,7 +1322,7 @@ class DoorOpeningApp:
     def _let_go(self) -> None:
         """Open the hand (to the pre-shape, see release) and lift it off the grip before a retry."""
         self.arm.stop()
-        self.hand.set_aperture(self.grip_spec.preshape_aperture)
+        self._open_hand(self.grip_spec.preshape_aperture)
         self.clock.sleep(0.6)
         try:
             self._back_off()
@@ -1304,7 +1334,7 @@ class DoorOpeningApp:
         self._event("abort", "start", reason)
         self.arm.stop()
         try:
-            self.hand.set_aperture(self.grip_spec.preshape_aperture)
+            self._open_hand(self.grip_spec.preshape_aperture)
             self.clock.sleep(0.6)
             if self.door is not None and self.loop is not None:
                 try:
@@ -1313,7 +1343,7 @@ class DoorOpeningApp:
                     # no clear way off the door: hold still rather than sweep the arm through it
                     self._event("abort", "note", f"{e}; the arm holds where it is")
                     return
-            self.hand.set_aperture(1.0)
+            self._open_hand(1.0)
             if self.door is not None:
                 self._to_rest()
             else:

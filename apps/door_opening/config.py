@@ -45,11 +45,9 @@ class DoorAppConfig:
     # the hand turned over (yaw ~180 deg about the palm normal) in front of the lever, palm toward the
     # door, fingers curling round the grip from below: a grasp for levers too close to the door for
     # fingers pointing into it (stand-offs under ~4.5 cm, the DoorGym meshes), tried only when no
-    # candidate above reaches the whole task; the grip may sit further out from the palm. Off by
-    # default (no tilts): on 200 doors it was planned for the 90 such handles and opened 5, but its
-    # pulls work the wrist at its roll and pitch limits, and in 52 of the 90 the door pushed a wrist
-    # joint past its URDF limit. Enable with plan_flipped_tilts = (-105, -120, -90, -135) deg.
-    plan_flipped_tilts: tuple[float, ...] = ()
+    # candidate above reaches the whole task; the grip may sit further out from the palm. Empty
+    # turns it off (the usual hand only).
+    plan_flipped_tilts: tuple[float, ...] = (-105 * DEG, -120 * DEG, -90 * DEG, -135 * DEG)
     plan_flipped_yaws: tuple[float, ...] = (180 * DEG, 165 * DEG, 195 * DEG, 150 * DEG, 210 * DEG)
     plan_flipped_palm_gaps: tuple[float, ...] = (0.01, 0.0)  # m, within the grasp region (1 cm to its edge)
     plan_arc: tuple[float, ...] = (0.15, 0.3, 0.39)  # door angles checked along the pull

@@ -221,6 +221,27 @@ def test_backing_off_and_going_to_rest_leave_the_door_where_the_pull_left_it():
         assert arm_rest_error(robot) < 0.05
 
 
+def test_where_the_open_fingers_would_sweep_the_panel_the_hand_goes_to_rest_as_a_fist_off_the_lever():
+    # door 101 of ``romeo eval door --seed 0``: every way to rest brought the pre-shaped fingers
+    # within the margin of the panel; a fist closed with the lever still in its grasp region took hold
+    # of it again and dragged the door from 23 to 14 deg
+    spec = door_for(0, 101, [])
+    hinge: dict[str, float] = {}
+    with open_robot("pybullet", world=spec, seed=int(spec.seed)) as robot:
+        gt = robot.ground_truth
+
+        def on_phase(name: str, event: str, detail: str) -> None:
+            if event == "ok":
+                hinge[name] = gt.hinge_angle()
+
+        res = DoorOpeningApp(robot, on_phase=on_phase).run()
+        retract = next(p.detail for p in res.phases if p.name == "retract")
+        assert res.success, res.one_line()
+        assert "as a fist" in retract, retract
+        assert not gt.grasped() and arm_rest_error(robot) < 0.05
+        assert abs(hinge["retract"] - hinge["release"]) < math.radians(0.5), hinge
+
+
 def test_where_the_open_doors_handle_is_out_of_reach_the_fist_presses_the_door_shut():
     # door 9 of ``romeo eval door --seed 0``: the way to the handle on the open door would enter the panel
     spec = door_for(0, 9, [])

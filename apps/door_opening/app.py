@@ -95,6 +95,7 @@ class DoorOpeningApp:
         self.press: tuple[np.ndarray, np.ndarray, float] | None = None
         self.q_press: list[dict[str, float]] = []
         self.fist = False  # the hand closed empty: _panel_gaps checks the fist's box, not the open fingers
+        self.fist_off_grip = False  # ... and that the fist keeps off the grip (on its way to rest)
         self.ik = KinematicIK(robot.model, margin=self.cfg.plan_margin)
 
     def _use_arm(self, name: str) -> None:
@@ -868,7 +869,16 @@ class DoorOpeningApp:
     def _phase_retract(self) -> str:
         self._back_off()
         self._to_rest()  # at the pre-shape still: straight fingers would reach further toward the panel
-        self._open_hand(self.cfg.release_aperture)
+        hand = ""
+        if self.fist:
+            # it went to rest as a fist; it opens only where its open fingers keep clear of the panel
+            self.fist = self.fist_off_grip = False
+            opens = bool(np.all(self._panel_gaps(self._arm_q()) >= self.cfg.finger_panel_margin))
+            self.fist = not opens
+            hand = " (the hand went as a fist" + (
+                ")" if opens else ", and stays closed: open, it would touch the panel)")
+        if not self.fist:
+            self._open_hand(self.cfg.release_aperture)
         self._tick()
         if self.phase == "retract":
             # the hand is clear: the door must still be where the pull left it. Look at the panel
@@ -881,14 +891,14 @@ class DoorOpeningApp:
                 self._look_at(S[:3, :3] @ beside + S[:3, 3])
                 angle = self._read_door(DoorAngleMeter(self.door))
             except PhaseError as e:  # the arm at rest may hide the panel: say so, keep the settled angle
-                return (f"arm at rest; the door was not re-measured ({e.reason}); "
+                return (f"arm at rest{hand}; the door was not re-measured ({e.reason}); "
                         f"it was let go, still, at {math.degrees(self.door_angle or 0.0):.1f} deg")
             if angle < self.cfg.open_enough - 0.02:
                 raise PhaseError(f"after the retract the door is at {math.degrees(angle):.1f} deg: "
                                  f"the arm pushed it back")
             self.door_angle = angle
-            return f"arm at rest; door still at {math.degrees(angle):.1f} deg"
-        return "arm at rest"
+            return f"arm at rest{hand}; door still at {math.degrees(angle):.1f} deg"
+        return f"arm at rest{hand}"
 
     def _panel_gaps(self, q: dict[str, float], links: tuple[str, ...] | None = None,
                     angle: float | None = None) -> np.ndarray:
@@ -897,7 +907,9 @@ class DoorOpeningApp:
         One distance per item: each link's convex hull (the one the QP uses
         against self-collision; the link frame where there is none) and, by
         default, the arm's links then the hand frame and its pre-shaped fingers
-        (they reach several centimetres past it). Items beside the panel get +inf.
+        (they reach several centimetres past it; a fist's box corners once the
+        hand has closed, and, on its way to rest, how far the grip lies outside
+        its grasp region, see ``_grip_clearance``). Items beside the panel get +inf.
         ``angle`` defaults to the door's.
         """
         d = self.door
@@ -923,6 +935,8 @@ class DoorOpeningApp:
             T_tip = self.ik.T_base(wbc.arm.tip_frame)
             fingers = self._hand_points()
             out += [gap(P[None]) for P in (T_tip[:3, 3], *(fingers @ T_tip[:3, :3].T + T_tip[:3, 3]))]
+            if self.fist_off_grip:  # and a fist keeps off the grip, or it closes on the lever
+                out.append(self._grip_clearance(T_tip))
         return np.array(out)
 
     def _hand_points(self) -> np.ndarray:
@@ -932,9 +946,26 @@ class DoorOpeningApp:
         lo, hi = (np.asarray(c, float) for c in self.grip_spec.fist_box)
         return np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
 
+    def _grip_clearance(self, T_tip: np.ndarray) -> float:
+        """How far (m, per axis) the perceived grip lies outside the grasp region of the hand at ``T_tip``.
+
+        A closed hand whose region comes over the grip closes on it again: on
+        eval door 101 the fist, on its way to rest, took hold of the lever and
+        dragged the door 9 deg shut. Negative inside the region.
+        """
+        d = self.door
+        if d is None:
+            return math.inf
+        S = d.swing(self.door_angle or 0.0, self.hinge_radius)
+        g = S[:3, :3] @ d.grip_point(self.grip_fraction) + S[:3, 3]
+        p = T_tip[:3, :3].T @ (g - T_tip[:3, 3])
+        c = np.asarray(self.grip_spec.grasp_region_center, float)
+        half = np.asarray(self.grip_spec.grasp_region_half_extents, float)
+        return float(np.max(np.abs(p - c) - half))
+
     def _open_hand(self, aperture: float) -> None:
         self.hand.set_aperture(aperture)
-        self.fist = False
+        self.fist = self.fist_off_grip = False
 
     def _close_fist(self, wait: bool = False) -> None:
         """Close the empty hand: its curled fingers reach 3.6 cm less far than the pre-shape's."""
@@ -1043,8 +1074,10 @@ class DoorOpeningApp:
         route = [rest]
         for leg in range(3):
             found = self._route(self._arm_q(), rest)
-            if found is None and not self.fist and self.grip_spec.fist_box is not None:
+            if found is None and not self.fist and self.grip_spec.fist_box is not None \
+                    and self._grip_clearance(self._loop().sync()) >= 0.05:
                 # the pre-shaped fingers would sweep the panel: the fist reaches less far
+                self.fist_off_grip = True
                 self._close_fist(wait=True)
                 found = self._route(self._arm_q(), rest)
             if found is not None:

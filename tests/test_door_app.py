@@ -203,19 +203,23 @@ def test_after_the_retract_the_head_looks_at_the_swung_panel_before_it_measures_
         assert abs(measured - robot.ground_truth.hinge_angle()) < math.radians(1.5), retract
 
 
+def run_noting_hinge(robot):
+    """Run the app on ``robot``; also return the true hinge angle at the end of each phase that ended ok."""
+    gt, hinge = robot.ground_truth, {}
+
+    def on_phase(name: str, event: str, detail: str) -> None:
+        if event == "ok":
+            hinge[name] = gt.hinge_angle()
+
+    return DoorOpeningApp(robot, on_phase=on_phase).run(), hinge
+
+
 def test_backing_off_and_going_to_rest_leave_the_door_where_the_pull_left_it():
     # door 37 of ``romeo eval door --seed 0``: a point-to-point retreat wandered at the edge of the
     # reach and a finger knocked the door from 22.8 to 18.3 deg, below the 20 deg an opening needs
     spec = door_for(0, 37, [])
-    hinge: dict[str, float] = {}
     with open_robot("pybullet", world=spec, seed=int(spec.seed)) as robot:
-        gt = robot.ground_truth
-
-        def on_phase(name: str, event: str, detail: str) -> None:
-            if event == "ok":
-                hinge[name] = gt.hinge_angle()
-
-        res = DoorOpeningApp(robot, on_phase=on_phase).run()
+        res, hinge = run_noting_hinge(robot)
         assert res.success, res.one_line()
         assert abs(hinge["retract"] - hinge["release"]) < math.radians(0.5), hinge
         assert arm_rest_error(robot) < 0.05
@@ -226,19 +230,12 @@ def test_where_the_open_fingers_would_sweep_the_panel_the_hand_goes_to_rest_as_a
     # within the margin of the panel; a fist closed with the lever still in its grasp region took hold
     # of it again and dragged the door from 23 to 14 deg
     spec = door_for(0, 101, [])
-    hinge: dict[str, float] = {}
     with open_robot("pybullet", world=spec, seed=int(spec.seed)) as robot:
-        gt = robot.ground_truth
-
-        def on_phase(name: str, event: str, detail: str) -> None:
-            if event == "ok":
-                hinge[name] = gt.hinge_angle()
-
-        res = DoorOpeningApp(robot, on_phase=on_phase).run()
+        res, hinge = run_noting_hinge(robot)
         retract = next(p.detail for p in res.phases if p.name == "retract")
         assert res.success, res.one_line()
         assert "as a fist" in retract, retract
-        assert not gt.grasped() and arm_rest_error(robot) < 0.05
+        assert not robot.ground_truth.grasped() and arm_rest_error(robot) < 0.05
         assert abs(hinge["retract"] - hinge["release"]) < math.radians(0.5), hinge
 
 

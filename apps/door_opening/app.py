@@ -967,10 +967,13 @@ class DoorOpeningApp:
         self.hand.set_aperture(aperture)
         self.fist = self.fist_off_grip = False
 
-    def _close_fist(self, wait: bool = False) -> None:
-        """Close the empty hand: its curled fingers reach 3.6 cm less far than the pre-shape's."""
+    def _close_fist(self, wait: bool = False, off_grip: bool = False) -> None:
+        """Close the empty hand: its curled fingers (``fist_box``) reach less far than the pre-shape's.
+
+        ``off_grip``: the panel checks also keep the fist off the grip from now on.
+        """
         self.hand.set_aperture(0.0)
-        self.fist = True
+        self.fist, self.fist_off_grip = True, off_grip
         if wait:
             t_end = self.clock.now() + 1.5
             while self.hand.aperture() > 0.05 and self.clock.now() < t_end:
@@ -1065,7 +1068,7 @@ class DoorOpeningApp:
         straight or through one of the configurations the app knows to be
         good (the profile's ready postures, the plan's). Where the pre-shaped
         fingers would sweep the panel on every way, the hand closes to a fist
-        first (its curled fingers reach 3.6 cm less far). If every way would
+        first (its curled fingers reach less far). If every way would
         still cross it, the hand first goes straight down, then straight away
         from the panel, and the check is repeated from there.
         """
@@ -1077,8 +1080,7 @@ class DoorOpeningApp:
             if found is None and not self.fist and self.grip_spec.fist_box is not None \
                     and self._grip_clearance(self._loop().sync()) >= 0.05:
                 # the pre-shaped fingers would sweep the panel: the fist reaches less far
-                self.fist_off_grip = True
-                self._close_fist(wait=True)
+                self._close_fist(wait=True, off_grip=True)
                 found = self._route(self._arm_q(), rest)
             if found is not None:
                 route = found

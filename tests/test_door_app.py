@@ -174,6 +174,19 @@ def test_a_lever_the_arm_cannot_turn_at_all_is_refused_before_the_arm_moves():
         assert not robot.ground_truth.grasped()
 
 
+def test_a_door_that_moved_but_outran_the_hand_is_not_reported_as_latched():
+    # door 28 again, the right hand across the body, now turned over (the default): it grasps and
+    # turns the lever, the door gives 3.5 deg, and the arm cannot follow it for the 3 cm tug
+    spec = across(door_for(0, 28, []))
+    with open_robot("pybullet", world=spec, seed=int(spec.seed)) as robot:
+        res = DoorOpeningApp(robot, RIGHT).run()
+        gt = robot.ground_truth
+        assert res.failed_phase == "pull", res.one_line()
+        assert "latched" not in res.failure_reason and "the door moved to" in res.failure_reason, res.one_line()
+        moved = math.radians(float(res.failure_reason.split("the door moved to ")[1].split(" deg")[0]))
+        assert not gt.latched() and abs(moved - gt.hinge_angle()) < math.radians(1.0), res.one_line()
+
+
 def test_a_lever_too_close_to_the_door_for_the_usual_hand_opens_with_the_hand_turned_over():
     spec = door_for(0, 183, [])  # door 183 of ``romeo eval door --seed 0``: stand-off 4.0 cm, hinge left
     assert spec.handle.standoff < 0.045 and spec.hinge_side == "left"

@@ -870,14 +870,14 @@ class DoorOpeningApp:
         self._back_off()
         self._to_rest()  # at the pre-shape still: straight fingers would reach further toward the panel
         hand = ""
+        opens = True
         if self.fist:
             # it went to rest as a fist; it opens only where its open fingers keep clear of the panel
-            self.fist = self.fist_off_grip = False
-            opens = bool(np.all(self._panel_gaps(self._arm_q()) >= self.cfg.finger_panel_margin))
-            self.fist = not opens
+            opens = bool(np.all(self._panel_gaps(self._arm_q(), fist=False) >= self.cfg.finger_panel_margin))
+            self.fist_off_grip = False
             hand = " (the hand went as a fist" + (
                 ")" if opens else ", and stays closed: open, it would touch the panel)")
-        if not self.fist:
+        if opens:
             self._open_hand(self.cfg.release_aperture)
         self._tick()
         if self.phase == "retract":
@@ -901,7 +901,7 @@ class DoorOpeningApp:
         return f"arm at rest{hand}"
 
     def _panel_gaps(self, q: dict[str, float], links: tuple[str, ...] | None = None,
-                    angle: float | None = None) -> np.ndarray:
+                    angle: float | None = None, fist: bool | None = None) -> np.ndarray:
         """How far in front of the open panel (as perceived: hinge, angle, face) the robot at ``q`` is.
 
         One distance per item: each link's convex hull (the one the QP uses
@@ -910,10 +910,11 @@ class DoorOpeningApp:
         (they reach several centimetres past it; a fist's box corners once the
         hand has closed, and, on its way to rest, how far the grip lies outside
         its grasp region, see ``_grip_clearance``). Items beside the panel get +inf.
-        ``angle`` defaults to the door's.
+        ``angle`` defaults to the door's, ``fist`` (the hand's shape) to the hand's now.
         """
         d = self.door
         ang = (self.door_angle or 0.0) if angle is None else angle
+        fist = (self.fist if fist is None else fist) and self.grip_spec.fist_box is not None
         S = d.swing(ang, self.hinge_radius)
         n, o = S[:3, :3] @ d.normal, S[:3, :3] @ d.axis_point + S[:3, 3]
         hinge = d.hinge_point(self.hinge_radius)
@@ -933,16 +934,14 @@ class DoorOpeningApp:
             out.append(gap(hull @ T[:3, :3].T + T[:3, 3] if len(hull) else T[None, :3, 3]))
         if links is None:
             T_tip = self.ik.T_base(wbc.arm.tip_frame)
-            fingers = self._hand_points()
+            fingers = self._fist_corners() if fist else np.asarray(self.grip_spec.preshape_points, float).reshape(-1, 3)
             out += [gap(P[None]) for P in (T_tip[:3, 3], *(fingers @ T_tip[:3, :3].T + T_tip[:3, 3]))]
-            if self.fist_off_grip:  # and a fist keeps off the grip, or it closes on the lever
+            if fist and self.fist_off_grip:  # and a fist keeps off the grip, or it closes on the lever
                 out.append(self._grip_clearance(T_tip))
         return np.array(out)
 
-    def _hand_points(self) -> np.ndarray:
-        """The hand's extremes in the tip frame as it is shaped now: the fist's box corners, else the pre-shape."""
-        if not self.fist or self.grip_spec.fist_box is None:
-            return np.asarray(self.grip_spec.preshape_points, float).reshape(-1, 3)
+    def _fist_corners(self) -> np.ndarray:
+        """The eight corners of the closed hand's ``fist_box``, in the tip frame."""
         lo, hi = (np.asarray(c, float) for c in self.grip_spec.fist_box)
         return np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
 
@@ -1228,8 +1227,7 @@ class DoorOpeningApp:
         has come less far toward the body.
         """
         cfg, d = self.cfg, self.closed_door
-        lo, hi = (np.asarray(c, float) for c in self.grip_spec.fist_box)
-        corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
+        corners = self._fist_corners()
         tip, joints = self._loop().wbc.arm.tip_frame, self.arm.joint_names
         start = {**self._arm_q(), **self._posture("ready")}
         seeds = [start] + [{**start, **q} for q in self._seed_postures()]

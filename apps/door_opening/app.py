@@ -86,6 +86,7 @@ class DoorOpeningApp:
         self.grasp_attempts = 0
         self.turn_attempts = 0
         self.turned = 0.0
+        self.unturned_by = 0.0  # rad the lever was let back after the latch
         self.turn_plan = self.cfg.turn_angle  # rad the unlatch turns the lever (the plan may shorten it)
         self.grip_fraction = self.cfg.grip_fraction
         self.q_plan: list[dict[str, float]] = []
@@ -294,7 +295,8 @@ class DoorOpeningApp:
         self._tick()
 
     def _follow(self, goal: Callable[[float], np.ndarray], duration: float, check: Callable[[], None],
-                patient: bool = False, keep_up: float | None = None, max_lag: float | None = None) -> None:
+                patient: bool = False, keep_up: float | None = None, max_lag: float | None = None,
+                yield_to_load: bool = False) -> float:
         """Track a moving hand goal (one tick ahead) for ``duration`` s of path time, checking every tick.
 
         ``patient``: the path's clock runs only while the hand keeps up, so a
@@ -302,11 +304,15 @@ class DoorOpeningApp:
         resists) is waited for, never chased at full speed; one that falls
         ``follow_max_lag`` behind stops the move. Otherwise (a lever that its
         own spring returns, the hand only along) the path runs on time.
+
+        ``yield_to_load``: the move ends where a joint runs against its command
+        (see ``_back_driven``). Returns the path time reached.
         """
         loop = self._loop()
         keep_up = self.cfg.follow_keep_up if keep_up is None else keep_up
         max_lag = self.cfg.follow_max_lag if max_lag is None else max_lag
         s, t_end = 0.0, self.clock.now() + 3.0 * duration  # path time; a bound on the wait
+        against: dict[str, int] = {}  # ticks each joint has run against its command
         while s < duration:
             T_now = loop.sync()
             lag = float(np.linalg.norm(goal(s)[:3, 3] - T_now[:3, 3]))
@@ -323,7 +329,39 @@ class DoorOpeningApp:
             loop.send(res)
             self._tick()
             check()
+            if yield_to_load and self._back_driven(res, against):
+                break
         self.arm.stop()
+        return s
+
+    def _back_driven(self, res, against: dict[str, int]) -> str:
+        """The joint that has run against its command for ``backdrive_ticks`` ticks in a row, or ``""``.
+
+        Through a held handle, the arm, the lever and the door close a loop: a
+        command the loop cannot follow exactly (the perceived lever axis a few
+        millimetres off) is fought out between the servos, and the weakest, a
+        wrist joint, gives way and runs backward, while the QP, seeing it lag,
+        drives the others harder. On eval door 125 the wrist roll, commanded
+        -1 rad/s, ran up to +3.5 rad/s and past its limit. Stopping there ends
+        the fight; where the move stands is kept.
+        """
+        st = self.arm.state()
+        v = dict(zip(st.names, st.velocity, strict=True))
+        cmd = dict(zip(res.joint_names, res.velocities, strict=False))
+        q = dict(zip(st.names, st.position, strict=True))
+        hit = ""
+        for j in self.arm.joint_names:
+            c, m = cmd.get(j, 0.0), v.get(j, 0.0)
+            lo, hi = self._loop().wbc.joint_range(j)
+            room = (hi - q[j]) if m > 0 else (q[j] - lo)  # to the limit it is driven toward
+            if (abs(c) > self.cfg.backdrive_cmd and m * c < 0 and abs(m) > self.cfg.backdrive_speed
+                    and room < self.cfg.backdrive_room):
+                against[j] = against.get(j, 0) + 1
+                if against[j] >= self.cfg.backdrive_ticks and not hit:
+                    hit = j
+            else:
+                against[j] = 0
+        return hit
 
     def _grasp_pose(self, door: DoorGeometry, tilt: float | None = None, yaw: float | None = None) -> np.ndarray:
         tilt = self.tilt if tilt is None else tilt
@@ -687,6 +725,9 @@ class DoorOpeningApp:
                 self.arm.stop()
                 angle = self._read_door(meter)
                 self._unturn(angle)
+                # read the door again: a door the unturn let swing back (eval door 27: 4.1 to 0.0 deg)
+                # would otherwise put the arc's start, and what the hand says, off by that much
+                angle = self._read_door(meter)
                 self._bound_body_joints(target + 0.05)  # with the hinge distance the swing has shown
                 reach = self._posture_for_arc(target - angle)
                 T_ref = d.swing(-angle, self.hinge_radius) @ loop.sync()  # the unturned hand, door closed
@@ -736,8 +777,10 @@ class DoorOpeningApp:
         if opening and angle < cfg.open_enough - 0.02:
             raise PhaseError(f"the arm can follow the door only to {math.degrees(angle):.1f} deg "
                              f"(needs {math.degrees(cfg.open_enough):.0f}): the rest of the arc is out of reach")
+        lever = (f", lever let back {math.degrees(self.unturned_by):.0f} of {math.degrees(self.turned):.0f} deg"
+                 if opening else "")
         return (f"door at {math.degrees(angle):.1f} deg (panel), hand says {math.degrees(held):.1f}, "
-                f"hinge {self.hinge_radius:.2f} m from the handle")
+                f"hinge {self.hinge_radius:.2f} m from the handle{lever}")
 
     def _posture_toward(self, T_goal: np.ndarray) -> None:
         """Let the IK's configuration for ``T_goal`` draw the QP (see ``set_posture_weight``)."""
@@ -834,18 +877,70 @@ class DoorOpeningApp:
         return dict(zip(st.names, st.position, strict=True))
 
     def _unturn(self, door_angle: float) -> None:
-        """The latch is clear: let the lever back to rest, so the wrist has its range for the pull."""
+        """The latch is clear: let the lever back toward rest, so the wrist has its range for the pull.
+
+        It goes back as far as ``_unturn_reach`` finds room for, and stops early
+        where a joint is driven against its command (``_back_driven``): the
+        pull then starts with the lever partly turned, which costs reach, not
+        safety.
+        """
         d = self.door
         S = d.swing(door_angle, self.hinge_radius)
         axis_n, axis_p = S[:3, :3] @ d.normal, S[:3, :3] @ d.axis_point + S[:3, 3]
         T0 = self._loop().sync()
-        back = -d.turn_sign() * self.turned
-        T = self.cfg.turn_time_s * 0.6
+        want = -d.turn_sign() * max(0.0, self.turned - self.cfg.unturn_short)
+        back, q_end = self._unturn_reach(axis_n, axis_p, want, T0)
+        if abs(back) < 1e-6:
+            return
+        T = self.cfg.turn_time_s * 0.6 * abs(back) / max(abs(want), 1e-9)
         # the posture that draws the QP is the arc's end for the turned hand: toward the unturned
         # hand instead, or it drags the wrist to the far end of its range on the way back
-        self._posture_toward(rotation_about_line(axis_n, axis_p, back) @ T0)
-        self._follow(lambda t: rotation_about_line(axis_n, axis_p, back * min(1.0, t / T)) @ T0, T + 0.2,
-                     self._check_grasp)
+        loop = self._loop()
+        loop.wbc.reset_posture(q_end)
+        loop.wbc.set_posture_weight(self.cfg.arc_posture_weight)
+        s = self._follow(lambda t: rotation_about_line(axis_n, axis_p, back * min(1.0, t / T)) @ T0, T + 0.2,
+                         self._check_grasp, yield_to_load=True)
+        self.unturned_by = abs(back) * min(1.0, s / T)
+
+    def _unturn_reach(self, axis_n: np.ndarray, axis_p: np.ndarray, want: float, T0: np.ndarray
+                      ) -> tuple[float, dict[str, float]]:
+        """How much of the unturn ``want`` (rad) the arm makes with every joint ``unturn_joint_room`` clear.
+
+        The IK walks the lever back in 5 deg steps from the arm's configuration,
+        so it stays on the branch the QP starts on; a step that needs a joint
+        nearer its limit than the room ends the walk. A held lever leaves the
+        wrist no slack: a joint the walk took to its limit, the QP would hold
+        there against the lever and the door. Returns the angle made, with its
+        configuration (the QP's posture for the way back).
+        """
+        ik, joints = self.ik, self.arm.joint_names
+        tip = self._loop().wbc.arm.tip_frame
+        q0 = self._arm_q()
+        room = self.cfg.unturn_joint_room
+        saved = dict(ik.bounds)
+        lo_hi = ik.limits(joints)
+        for j in joints:  # a joint already inside the room may stay where it is, no further
+            lo, hi = lo_hi[j]
+            a, b = min(q0[j], lo + room), max(q0[j], hi - room)
+            if j in saved:
+                a, b = max(a, saved[j][0]), min(b, saved[j][1])
+            ik.bounds[j] = (a, max(a, b))
+        try:
+            ik.set(q0)
+            steps = max(1, math.ceil(abs(want) / math.radians(5)))
+            done, q_done = 0.0, q0
+            for k in range(1, steps + 1):
+                a = want * k / steps
+                T = rotation_about_line(axis_n, axis_p, a) @ T0
+                ik.reach(tip, joints, T, rot_weight=1.0, iterations=100)
+                pe, oe = pose_error(ik.T_base(tip), T)
+                if pe > 0.004 or oe > math.radians(3):
+                    break
+                done, q_done = a, ik.positions(joints)
+        finally:
+            ik.bounds.clear()
+            ik.bounds.update(saved)
+        return done, q_done
 
     def _read_door(self, meter: DoorAngleMeter) -> float:
         for _ in range(3):

@@ -75,6 +75,18 @@ class DoorAppConfig:
     # zone, so the lever may go back to rest)
     tug_min_angle: float = 1.2 * DEG
     unturn_after: float = 4 * DEG  # door angle past which the lever is let back to rest
+    # the lever is let back this much short of its rest: the hand's turn reads a few degrees more
+    # than the lever's (the grip gives), and a hand that drives the lever into its rest stop fights
+    # the grasp (eval door 33: the wrist was thrown back 53 deg and the door shut from 4 deg)
+    unturn_short: float = 10 * DEG
+    unturn_joint_room: float = 0.12  # rad every joint keeps from its limit while the lever goes back
+    # a joint commanded faster than backdrive_cmd (rad/s) that runs the other way faster than
+    # backdrive_speed for backdrive_ticks ticks, toward a limit backdrive_room near, is driven by
+    # the held door: the move stops (elsewhere the fight harms no limit)
+    backdrive_cmd: float = 0.2
+    backdrive_speed: float = 0.1
+    backdrive_ticks: int = 3
+    backdrive_room: float = 0.35  # rad
     open_angle: float = 0.41  # rad to pull to (success needs 0.35)
     open_enough: float = 0.37  # rad; a pull that stalls beyond this is taken as done
     pull_speed: float = 0.22  # rad/s of door rotation asked for

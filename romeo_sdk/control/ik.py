@@ -101,5 +101,10 @@ class KinematicIK:
             self.q[idx] = np.clip(self.q[idx] + np.clip(dq, -0.2, 0.2), lo, hi)
         return ang
 
+    def limits(self, joints) -> dict[str, tuple[float, float]]:
+        """The model's position limits (rad), without the margin or any task's bounds."""
+        lo, hi = self.model.lowerPositionLimit, self.model.upperPositionLimit
+        return {n: (float(lo[i]), float(hi[i])) for n, i in zip(joints, self._idx(joints), strict=True)}
+
     def positions(self, joints) -> dict[str, float]:
         return {n: float(self.q[i]) for n, i in zip(joints, self._idx(joints), strict=True)}

@@ -6,6 +6,7 @@ import ast
 import math
 from dataclasses import replace
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -201,6 +202,72 @@ def test_a_lever_too_close_to_the_door_for_the_usual_hand_opens_with_the_hand_tu
         assert tilt <= -90, approach
         assert res.success, res.one_line()
         assert robot.ground_truth.hinge_angle() >= 0.35 and not robot.ground_truth.grasped()
+
+
+def test_a_door_the_unturn_let_swing_back_is_pulled_from_where_it_is_now():
+    # door 27 of ``romeo eval door --seed 0``: while the lever went back, the door swung from 4.1 to
+    # 0.0 deg; the pull went on from 4.1 deg, its hand reading 4 deg ahead of the door, and it stopped
+    # at 19.3 deg, reported as the end of the arm's reach
+    spec = door_for(0, 27, [])
+    with open_robot("pybullet", world=spec, seed=int(spec.seed)) as robot:
+        res, hinge = run_noting_hinge(robot)
+        assert res.success, res.one_line()
+        assert hinge["pull"] >= math.radians(21), hinge
+
+
+def test_the_held_lever_goes_back_no_further_than_the_wrist_keeps_within_its_limits():
+    # door 63 of ``romeo eval door --seed 0``: the turned-over right hand; letting the lever back to
+    # rest, the QP asked the wrist roll for -1 rad/s while the door and lever, through the grasp,
+    # drove it up past its limit (3.676 rad of 3.665), and the judge failed the episode
+    from romeo_sdk.evaluation.door_eval import _judge_open, _Monitor
+
+    spec = door_for(0, 63, [])
+    with open_robot("pybullet", world=spec, seed=int(spec.seed)) as robot:
+        monitor = _Monitor(robot)
+        robot.clock.on_tick.append(monitor)
+        res = DoorOpeningApp(robot).run()
+        judged = _judge_open(robot, monitor)
+        pull = next(p.detail for p in res.phases if p.name == "pull" and p.outcome == "ok")
+        assert not monitor.violations, monitor.violations[:3]
+        assert res.success and judged["success"], (res.one_line(), judged)
+        assert "lever let back" in pull, pull
+
+
+class _Arm:
+    joint_names = ("A", "B")
+
+    def __init__(self, q: list[float], v: list[float]) -> None:
+        self.q, self.v = q, v
+
+    def state(self):
+        return SimpleNamespace(names=self.joint_names, position=np.array(self.q), velocity=np.array(self.v))
+
+
+def _app_with(arm: _Arm) -> SimpleNamespace:
+    wbc = SimpleNamespace(joint_range=lambda j: (-1.0, 1.0))
+    return SimpleNamespace(arm=arm, cfg=DoorAppConfig(), _loop=lambda: SimpleNamespace(wbc=wbc))
+
+
+def test_a_joint_is_back_driven_when_it_runs_against_its_command_toward_a_near_limit():
+    cmd = SimpleNamespace(joint_names=("A", "B"), velocities=np.array([-0.99, 0.5]))
+    ticks = DoorAppConfig().backdrive_ticks
+    # A, commanded down, runs up 0.1 rad from its upper limit: back-driven from the ticks'th tick on
+    app, against = _app_with(_Arm([0.9, 0.0], [0.4, 0.5])), {}
+    seen = [DoorOpeningApp._back_driven(app, cmd, against) for _ in range(ticks)]
+    assert seen == [""] * (ticks - 1) + ["A"]
+    # the same, far from the limit it runs toward: harmless to its limits
+    app, against = _app_with(_Arm([-0.5, 0.0], [0.4, 0.5])), {}
+    assert all(DoorOpeningApp._back_driven(app, cmd, against) == "" for _ in range(ticks + 2))
+    # running with its command, or too slowly against it: not back-driven; a break restarts the count
+    app, against = _app_with(_Arm([0.9, 0.9], [-0.5, 0.05])), {}
+    assert all(DoorOpeningApp._back_driven(app, cmd, against) == "" for _ in range(ticks + 2))
+    arm = _Arm([0.9, 0.0], [0.4, 0.5])
+    app, against = _app_with(arm), {}
+    DoorOpeningApp._back_driven(app, cmd, against)
+    arm.v = [0.0, 0.5]
+    DoorOpeningApp._back_driven(app, cmd, against)
+    arm.v = [0.4, 0.5]
+    assert [DoorOpeningApp._back_driven(app, cmd, against) for _ in range(ticks)][-1] == "A"
 
 
 def test_after_the_retract_the_head_looks_at_the_swung_panel_before_it_measures_the_door_again():

@@ -85,7 +85,7 @@ class DoorAppConfig:
     # the held door: the move stops (elsewhere the fight harms no limit)
     backdrive_cmd: float = 0.2
     backdrive_speed: float = 0.1
-    backdrive_ticks: int = 3
+    backdrive_ticks: int = 8  # 3 stopped the way back as it started, on a servo's transient (eval door 26)
     backdrive_room: float = 0.35  # rad
     open_angle: float = 0.41  # rad to pull to (success needs 0.35)
     open_enough: float = 0.37  # rad; a pull that stalls beyond this is taken as done

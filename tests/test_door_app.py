@@ -253,21 +253,21 @@ def test_a_joint_is_back_driven_when_it_runs_against_its_command_toward_a_near_l
     ticks = DoorAppConfig().backdrive_ticks
     # A, commanded down, runs up 0.1 rad from its upper limit: back-driven from the ticks'th tick on
     app, against = _app_with(_Arm([0.9, 0.0], [0.4, 0.5])), {}
-    seen = [DoorOpeningApp._back_driven(app, cmd, against) for _ in range(ticks)]
+    seen = [DoorOpeningApp._back_driven(app, cmd, against, 0.35) for _ in range(ticks)]
     assert seen == [""] * (ticks - 1) + ["A"]
     # the same, far from the limit it runs toward: harmless to its limits
     app, against = _app_with(_Arm([-0.5, 0.0], [0.4, 0.5])), {}
-    assert all(DoorOpeningApp._back_driven(app, cmd, against) == "" for _ in range(ticks + 2))
+    assert all(DoorOpeningApp._back_driven(app, cmd, against, 0.35) == "" for _ in range(ticks + 2))
     # running with its command, or too slowly against it: not back-driven; a break restarts the count
     app, against = _app_with(_Arm([0.9, 0.9], [-0.5, 0.05])), {}
-    assert all(DoorOpeningApp._back_driven(app, cmd, against) == "" for _ in range(ticks + 2))
+    assert all(DoorOpeningApp._back_driven(app, cmd, against, 0.35) == "" for _ in range(ticks + 2))
     arm = _Arm([0.9, 0.0], [0.4, 0.5])
     app, against = _app_with(arm), {}
-    DoorOpeningApp._back_driven(app, cmd, against)
+    DoorOpeningApp._back_driven(app, cmd, against, 0.35)
     arm.v = [0.0, 0.5]
-    DoorOpeningApp._back_driven(app, cmd, against)
+    DoorOpeningApp._back_driven(app, cmd, against, 0.35)
     arm.v = [0.4, 0.5]
-    assert [DoorOpeningApp._back_driven(app, cmd, against) for _ in range(ticks)][-1] == "A"
+    assert [DoorOpeningApp._back_driven(app, cmd, against, 0.35) for _ in range(ticks)][-1] == "A"
 
 
 def test_after_the_retract_the_head_looks_at_the_swung_panel_before_it_measures_the_door_again():

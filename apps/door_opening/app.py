@@ -296,7 +296,7 @@ class DoorOpeningApp:
 
     def _follow(self, goal: Callable[[float], np.ndarray], duration: float, check: Callable[[], None],
                 patient: bool = False, keep_up: float | None = None, max_lag: float | None = None,
-                yield_to_load: bool = False) -> float:
+                yield_room: float = 0.0) -> float:
         """Track a moving hand goal (one tick ahead) for ``duration`` s of path time, checking every tick.
 
         ``patient``: the path's clock runs only while the hand keeps up, so a
@@ -305,8 +305,9 @@ class DoorOpeningApp:
         ``follow_max_lag`` behind stops the move. Otherwise (a lever that its
         own spring returns, the hand only along) the path runs on time.
 
-        ``yield_to_load``: the move ends where a joint runs against its command
-        (see ``_back_driven``). Returns the path time reached.
+        ``yield_room`` (rad): the move ends where a joint runs against its
+        command toward a limit this near (see ``_back_driven``). Returns the
+        path time reached.
         """
         loop = self._loop()
         keep_up = self.cfg.follow_keep_up if keep_up is None else keep_up
@@ -329,12 +330,12 @@ class DoorOpeningApp:
             loop.send(res)
             self._tick()
             check()
-            if yield_to_load and self._back_driven(res, against):
+            if yield_room > 0 and self._back_driven(res, against, yield_room):
                 break
         self.arm.stop()
         return s
 
-    def _back_driven(self, res, against: dict[str, int]) -> str:
+    def _back_driven(self, res, against: dict[str, int], room: float) -> str:
         """The joint that has run against its command for ``backdrive_ticks`` ticks in a row, or ``""``.
 
         Through a held handle, the arm, the lever and the door close a loop: a
@@ -353,9 +354,9 @@ class DoorOpeningApp:
         for j in self.arm.joint_names:
             c, m = cmd.get(j, 0.0), v.get(j, 0.0)
             lo, hi = self._loop().wbc.joint_range(j)
-            room = (hi - q[j]) if m > 0 else (q[j] - lo)  # to the limit it is driven toward
+            left = (hi - q[j]) if m > 0 else (q[j] - lo)  # to the limit it is driven toward
             if (abs(c) > self.cfg.backdrive_cmd and m * c < 0 and abs(m) > self.cfg.backdrive_speed
-                    and room < self.cfg.backdrive_room):
+                    and left < room):
                 against[j] = against.get(j, 0) + 1
                 if against[j] >= self.cfg.backdrive_ticks and not hit:
                     hit = j
@@ -899,7 +900,7 @@ class DoorOpeningApp:
         loop.wbc.reset_posture(q_end)
         loop.wbc.set_posture_weight(self.cfg.arc_posture_weight)
         s = self._follow(lambda t: rotation_about_line(axis_n, axis_p, back * min(1.0, t / T)) @ T0, T + 0.2,
-                         self._check_grasp, yield_to_load=True)
+                         self._check_grasp, yield_room=self.cfg.backdrive_room)
         self.unturned_by = abs(back) * min(1.0, s / T)
 
     def _unturn_reach(self, axis_n: np.ndarray, axis_p: np.ndarray, want: float, T0: np.ndarray

@@ -306,10 +306,11 @@ def test_backing_off_and_going_to_rest_leave_the_door_where_the_pull_left_it():
 
 
 def test_where_the_open_fingers_would_sweep_the_panel_the_hand_goes_to_rest_as_a_fist_off_the_lever():
-    # door 101 of ``romeo eval door --seed 0``: every way to rest brought the pre-shaped fingers
-    # within the margin of the panel; a fist closed with the lever still in its grasp region took hold
-    # of it again and dragged the door from 23 to 14 deg
-    spec = door_for(0, 101, [])
+    # door 5 of ``romeo eval door --seed 0``: every way to rest brings the pre-shaped fingers within
+    # the margin of the panel. On door 101, where the first fist was found, a fist closed with the
+    # lever still in its grasp region took hold of it again and dragged the door from 23 to 14 deg;
+    # since the lever goes back only partly, that door ends its pull where the open hand finds a way
+    spec = door_for(0, 5, [])
     with open_robot("pybullet", world=spec, seed=int(spec.seed)) as robot:
         res, hinge = run_noting_hinge(robot)
         retract = next(p.detail for p in res.phases if p.name == "retract")

@@ -49,6 +49,21 @@ PY="$(pick_python)" || {
   exit 1
 }
 
+# Reinstall only when a pyproject changed since the last successful install.
+stamp="$VENV/.romeo-installed"
+want="$(cat "$ROOT"/pyproject.toml "$ROOT"/backends/*/pyproject.toml | sha256sum | cut -d' ' -f1)"
+
+if [ ! -f "$stamp" ] || [ "$(cat "$stamp")" != "$want" ]; then
+  # open3d, pinocchio and pybullet take about 3 GB installed; pip fails half-way without it
+  where="$(dirname "$VENV")"
+  free_kb="$(df -Pk "$where" 2>/dev/null | awk 'NR==2 {print $4}')"
+  if [ -n "$free_kb" ] && [ "$free_kb" -lt 3000000 ]; then
+    say "only $((free_kb / 1024)) MB free on the disk of $where; the install needs about 3 GB"
+    say "free some space, or point ROMEO_VENV at a directory on a disk with room, then run this again"
+    exit 1
+  fi
+fi
+
 if [ ! -x "$VENV/bin/python" ]; then
   say "creating $VENV with $PY"
   "$PY" -m venv "$VENV" || {
@@ -57,9 +72,6 @@ if [ ! -x "$VENV/bin/python" ]; then
   }
 fi
 
-# Reinstall only when a pyproject changed since the last successful install.
-stamp="$VENV/.romeo-installed"
-want="$(cat "$ROOT"/pyproject.toml "$ROOT"/backends/*/pyproject.toml | sha256sum | cut -d' ' -f1)"
 if [ ! -f "$stamp" ] || [ "$(cat "$stamp")" != "$want" ]; then
   say "installing romeo_sdk and its backends into $VENV (first run takes about a minute)"
   "$VENV/bin/python" -m pip install -q --upgrade pip >/dev/null

@@ -53,7 +53,10 @@ PY="$(pick_python)" || {
 stamp="$VENV/.romeo-installed"
 want="$(cat "$ROOT"/pyproject.toml "$ROOT"/backends/*/pyproject.toml | sha256sum | cut -d' ' -f1)"
 
-if [ ! -f "$stamp" ] || [ "$(cat "$stamp")" != "$want" ]; then
+install=0
+if [ ! -f "$stamp" ] || [ "$(cat "$stamp")" != "$want" ]; then install=1; fi
+
+if [ "$install" = 1 ]; then
   # open3d, pinocchio and pybullet take about 3 GB installed; pip fails half-way without it
   where="$(dirname "$VENV")"
   free_kb="$(df -Pk "$where" 2>/dev/null | awk 'NR==2 {print $4}')"
@@ -72,7 +75,7 @@ if [ ! -x "$VENV/bin/python" ]; then
   }
 fi
 
-if [ ! -f "$stamp" ] || [ "$(cat "$stamp")" != "$want" ]; then
+if [ "$install" = 1 ]; then
   say "installing romeo_sdk and its backends into $VENV (first run takes about a minute)"
   "$VENV/bin/python" -m pip install -q --upgrade pip >/dev/null
   "$VENV/bin/python" -m pip install -q --progress-bar off \

@@ -40,6 +40,7 @@ from romeo_sdk.control.ik import KinematicIK
 from romeo_sdk.control.motion import ArmLoop
 from romeo_sdk.control.pbvs import PBVSConfig, servo
 from romeo_sdk.control.posture import drive_to
+from romeo_sdk.control.whole_body import ControlResult
 from romeo_sdk.errors import RomeoError
 from romeo_sdk.geometry import make_T, pose_error
 from romeo_sdk.parts.camera import T_frame_optical
@@ -335,7 +336,7 @@ class DoorOpeningApp:
         self.arm.stop()
         return s
 
-    def _back_driven(self, res, against: dict[str, int], room: float) -> str:
+    def _back_driven(self, res: ControlResult, against: dict[str, int], room: float) -> str:
         """The joint that has run against its command for ``backdrive_ticks`` ticks in a row, or ``""``.
 
         Through a held handle, the arm, the lever and the door close a loop: a
@@ -894,8 +895,8 @@ class DoorOpeningApp:
         if abs(back) < 1e-6:
             return
         T = self.cfg.turn_time_s * 0.6 * abs(back) / max(abs(want), 1e-9)
-        # the posture that draws the QP is the arc's end for the turned hand: toward the unturned
-        # hand instead, or it drags the wrist to the far end of its range on the way back
+        # the posture that draws the QP is the arc's end for the turned hand: toward the walk's last
+        # configuration instead, or it drags the wrist to the far end of its range on the way back
         loop = self._loop()
         loop.wbc.reset_posture(q_end)
         loop.wbc.set_posture_weight(self.cfg.arc_posture_weight)

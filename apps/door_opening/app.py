@@ -351,10 +351,11 @@ class DoorOpeningApp:
         v = dict(zip(st.names, st.velocity, strict=True))
         cmd = dict(zip(res.joint_names, res.velocities, strict=False))
         q = dict(zip(st.names, st.position, strict=True))
+        wbc = self._loop().wbc
         hit = ""
         for j in self.arm.joint_names:
             c, m = cmd.get(j, 0.0), v.get(j, 0.0)
-            lo, hi = self._loop().wbc.joint_range(j)
+            lo, hi = wbc.joint_range(j)
             left = (hi - q[j]) if m > 0 else (q[j] - lo)  # to the limit it is driven toward
             if (abs(c) > self.cfg.backdrive_cmd and m * c < 0 and abs(m) > self.cfg.backdrive_speed
                     and left < room):
@@ -890,6 +891,7 @@ class DoorOpeningApp:
         S = d.swing(door_angle, self.hinge_radius)
         axis_n, axis_p = S[:3, :3] @ d.normal, S[:3, :3] @ d.axis_point + S[:3, 3]
         T0 = self._loop().sync()
+        self.unturned_by = 0.0
         want = -d.turn_sign() * max(0.0, self.turned - self.cfg.unturn_short)
         back, q_end = self._unturn_reach(axis_n, axis_p, want, T0)
         if abs(back) < 1e-6:

@@ -294,6 +294,23 @@ def run_noting_hinge(robot):
     return DoorOpeningApp(robot, on_phase=on_phase).run(), hinge
 
 
+def test_a_door_a_metre_wide_opens_and_the_arm_gets_back_to_rest():
+    # door 55 of ``romeo eval door --seed 0``, 0.999 m wide: where DoorSpec.random put the robot, the door
+    # opened to 0.41 rad went through its resting arm, and the retract found no way to rest; standing
+    # clear of the swing (``stand_clear``, 4.7 cm further back), the door opens and the arm rests
+    from romeo_sdk.evaluation.door_eval import _judge_open, _Monitor
+
+    spec = door_for(0, 55, [])
+    assert spec.width > 0.99
+    with open_robot("pybullet", world=spec, seed=int(spec.seed)) as robot:
+        monitor = _Monitor(robot)
+        robot.clock.on_tick.append(monitor)
+        res = DoorOpeningApp(robot).run()
+        judged = _judge_open(robot, monitor)
+        assert res.success and judged["success"], (res.one_line(), judged)
+        assert arm_rest_error(robot) < 0.05
+
+
 def test_backing_off_and_going_to_rest_leave_the_door_where_the_pull_left_it():
     # door 37 of ``romeo eval door --seed 0``: a point-to-point retreat wandered at the edge of the
     # reach and a finger knocked the door from 22.8 to 18.3 deg, below the 20 deg an opening needs

@@ -45,6 +45,34 @@ def test_the_robot_stands_at_the_hinge_sides_shoulder_in_mirror_image_placements
         DoorSpec.from_dict(bad)
 
 
+def _eval_draw(index: int) -> DoorSpec:
+    """Door ``index`` of ``romeo eval door --seed 0`` as ``DoorSpec.random`` draws it, before ``stand_clear``."""
+    rng = np.random.default_rng([0, index, 5])
+    return DoorSpec.random(int(rng.integers(0, 2**31 - 1)))
+
+
+def test_a_wide_door_swung_open_meets_the_robot_at_rest_until_it_stands_clear():
+    from romeo_sdk.world.stance import SWING_ANGLE, SWING_MARGIN, stand_clear
+
+    wide = _eval_draw(17)  # 0.96 m wide: opened to 0.41 rad its panel went through the resting wrist
+    with open_robot("pybullet", world=wide, seed=0) as robot:
+        gt = robot.ground_truth
+        assert gt.swing_clearance(0.0) > 0.2  # shut, the door is well ahead of the robot
+        assert gt.swing_clearance(0.35) < 0.0 and gt.swing_clearance(SWING_ANGLE) < 0.0
+        assert gt.hinge_angle() == 0.0  # the query put the door back
+        robot.clock.sleep(0.2)
+        assert abs(gt.hinge_angle()) < 1e-6
+    clear = stand_clear(wide)
+    r0, r1 = wide.robot, clear.robot
+    assert r1.forward > r0.forward + 0.03 and (r1.lateral, r1.yaw, r1.shoulder) == (r0.lateral, r0.yaw, r0.shoulder)
+    assert clear.width == wide.width and clear.handle == wide.handle
+    with open_robot("pybullet", world=clear, seed=0) as robot:
+        gap = robot.ground_truth.swing_clearance(SWING_ANGLE)
+        assert SWING_MARGIN <= gap < SWING_MARGIN + 0.01  # stepped back as far as needed, no further
+    narrow = _eval_draw(27)  # 0.71 m: the open panel stays 9 cm off the robot
+    assert stand_clear(narrow) == narrow
+
+
 def test_shared_mesh_handles_are_present():
     """Without them the mesh-handle cases below would silently not run."""
     if not SHARED_HANDLES.is_dir():

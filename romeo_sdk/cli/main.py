@@ -26,7 +26,10 @@ def door_from_args(args: argparse.Namespace):
 
     if getattr(args, "door", None):
         return DoorSpec.load(args.door)
-    return DoorSpec.random(args.door_seed, mesh_handle_dirs=_handle_dirs(getattr(args, "handles", None)))
+    from romeo_sdk.world.stance import stand_clear
+
+    # a drawn door, with the robot out of its swing; a spec file is taken as given
+    return stand_clear(DoorSpec.random(args.door_seed, mesh_handle_dirs=_handle_dirs(getattr(args, "handles", None))))
 
 
 def cmd_backends(args: argparse.Namespace) -> int:

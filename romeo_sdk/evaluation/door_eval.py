@@ -27,10 +27,12 @@ LIMIT_TOLERANCE = 0.005  # rad past the URDF limit (PyBullet's limits are soft) 
 
 
 def door_for(seed: int, index: int, mesh_dirs: list[str]):
+    """Door ``index`` of the eval with ``seed``, the robot standing clear of its swing (``stand_clear``)."""
     from romeo_sdk.world.door_spec import DoorSpec
+    from romeo_sdk.world.stance import stand_clear
 
     rng = np.random.default_rng([seed, index, 5])
-    return DoorSpec.random(int(rng.integers(0, 2**31 - 1)), mesh_handle_dirs=mesh_dirs or None)
+    return stand_clear(DoorSpec.random(int(rng.integers(0, 2**31 - 1)), mesh_handle_dirs=mesh_dirs or None))
 
 
 class _Monitor:

@@ -48,6 +48,15 @@ class GroundTruth(ABC):
         """Pairs of the profile's self-collision links that touch right now (an evaluator's check)."""
 
     @abstractmethod
+    def swing_clearance(self, angle: float) -> float:
+        """How near (m) the door panel, swung open to ``angle`` rad, comes to the robot as it stands now.
+
+        Negative where the panel would pass through the robot. A scene
+        builder's question (does the door the robot is to open hit it when
+        open?), asked before an episode: the door is put back where it was.
+        """
+
+    @abstractmethod
     def overview_image(self, width: int = 800, height: int = 600) -> np.ndarray:
         """A third-person RGB view (uint8 HxWx3) of robot and door, for people to look at."""
 

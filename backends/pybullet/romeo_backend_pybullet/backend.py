@@ -126,6 +126,9 @@ class PyBulletGroundTruth(GroundTruth):
     def grasped(self) -> bool:
         return self._hw.grasp_cid is not None
 
+    def swing_clearance(self, angle: float) -> float:
+        return self._hw.world.swing_clearance(self._hw.robot, angle)
+
     def overview_image(self, width: int = 800, height: int = 600) -> np.ndarray:
         return self._hw.render_overview(width, height)
 

@@ -262,6 +262,20 @@ class DoorWorld:
     def handle_angle(self) -> float:
         return float(self.p.getJointState(self.door, self.HANDLE)[0])
 
+    def swing_clearance(self, body: int, angle: float, reach: float = 0.5) -> float:
+        """Least distance (m) from ``body`` to the panel swung to ``angle``; ``reach`` if farther.
+
+        The hinge is set there for the query only and put back, speed included.
+        """
+        p = self.p
+        q, qd = p.getJointState(self.door, self.HINGE)[:2]
+        p.resetJointState(self.door, self.HINGE, float(angle))
+        try:
+            points = p.getClosestPoints(bodyA=body, bodyB=self.door, distance=reach, linkIndexB=self.HINGE)
+        finally:
+            p.resetJointState(self.door, self.HINGE, q, qd)
+        return float(min((c[8] for c in points), default=reach))
+
     def T_world_handle_link(self) -> np.ndarray:
         st = self.p.getLinkState(self.door, self.HANDLE, computeForwardKinematics=True)
         return pose_to_T(st[4], st[5])

@@ -24,6 +24,15 @@ def mesh_handle_dirs() -> list[Path]:
     return sorted(d for d in SHARED_HANDLES.iterdir() if d.is_dir() and any(d.glob("*.stl")))
 
 
+def eval_draw(index: int, seed: int = 0) -> DoorSpec:
+    """Door ``index`` of ``romeo eval door --seed SEED`` as ``DoorSpec.random`` draws it, before the eval
+    steps the robot clear of the door's swing (``stand_clear``)."""
+    import numpy as np
+
+    rng = np.random.default_rng([seed, index, 5])
+    return DoorSpec.random(int(rng.integers(0, 2**31 - 1)))
+
+
 @pytest.fixture(params=CONTRACT_BACKENDS)
 def backend_uri(request) -> str:
     return request.param

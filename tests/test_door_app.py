@@ -17,6 +17,7 @@ from apps.door_opening.geometry import DoorGeometry, rotation_about_line
 from romeo_sdk import open_robot
 from romeo_sdk.evaluation.door_eval import door_for
 from romeo_sdk.world.door_spec import DoorSpec, HandleSpec, LatchSpec, RobotPlacement
+from tests.conftest import eval_draw
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -32,7 +33,8 @@ def door() -> DoorSpec:
 
 def across(spec: DoorSpec) -> DoorSpec:
     """A left-hinge door where the robot stood before it had a left arm: the right hand pulling across
-    the body (the placement ``DoorSpec.random`` drew for it then, from the same random numbers).
+    the body (the placement ``DoorSpec.random`` drew for it then, from the same random numbers; ``spec``
+    as drawn, before the eval stepped the robot clear of the swing).
 
     The app's mechanisms the tests below pin down were found there; ``RIGHT`` makes the app use that
     hand instead of the one on the hinge's side.
@@ -50,7 +52,7 @@ RIGHT = DoorAppConfig(arm="right_arm")
 def left_door() -> DoorSpec:
     """A hinge on the robot's left, whose lever the right hand cannot turn the full 50 deg (door 106 of
     ``romeo eval door --seed 0``, the right hand across); its latch gives at 32 deg."""
-    return across(door_for(0, 106, []))
+    return across(eval_draw(106))
 
 
 def arm_rest_error(robot) -> float:
@@ -165,7 +167,7 @@ def test_a_lever_the_arm_cannot_turn_all_the_way_is_turned_as_far_as_it_reaches_
 def test_a_lever_the_arm_cannot_turn_at_all_is_refused_before_the_arm_moves():
     # door 28 of ``romeo eval door --seed 0``: a left hinge, a short lever close to the door, the
     # usual hand only (the hand turned over grasps and turns this one, then cannot pull it across the body)
-    spec = across(door_for(0, 28, []))
+    spec = across(eval_draw(28))
     with open_robot("pybullet", world=spec, seed=int(spec.seed)) as robot:
         q0 = robot.right_arm.state().position
         res = DoorOpeningApp(robot, replace(RIGHT, plan_flipped_tilts=())).run()
@@ -178,7 +180,7 @@ def test_a_lever_the_arm_cannot_turn_at_all_is_refused_before_the_arm_moves():
 def test_a_door_that_moved_but_outran_the_hand_is_not_reported_as_latched():
     # door 28 again, the right hand across the body, now turned over (the default): it grasps and
     # turns the lever, the door gives 3.5 deg, and the arm cannot follow it for the 3 cm tug
-    spec = across(door_for(0, 28, []))
+    spec = across(eval_draw(28))
     with open_robot("pybullet", world=spec, seed=int(spec.seed)) as robot:
         res = DoorOpeningApp(robot, RIGHT).run()
         gt = robot.ground_truth

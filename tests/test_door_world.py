@@ -14,7 +14,7 @@ from romeo_sdk import open_robot
 from romeo_sdk.errors import DoorSpecError
 from romeo_sdk.geometry import R_to_quat, inv_T, make_T, pose_to_T
 from romeo_sdk.world.door_spec import DoorSpec, RobotPlacement
-from tests.conftest import SHARED_HANDLES, mesh_handle_dirs
+from tests.conftest import SHARED_HANDLES, eval_draw, mesh_handle_dirs
 
 
 def test_doorspec_json_round_trip_and_random_ranges(tmp_path):
@@ -45,16 +45,10 @@ def test_the_robot_stands_at_the_hinge_sides_shoulder_in_mirror_image_placements
         DoorSpec.from_dict(bad)
 
 
-def _eval_draw(index: int) -> DoorSpec:
-    """Door ``index`` of ``romeo eval door --seed 0`` as ``DoorSpec.random`` draws it, before ``stand_clear``."""
-    rng = np.random.default_rng([0, index, 5])
-    return DoorSpec.random(int(rng.integers(0, 2**31 - 1)))
-
-
 def test_a_wide_door_swung_open_meets_the_robot_at_rest_until_it_stands_clear():
     from romeo_sdk.world.stance import SWING_ANGLE, SWING_MARGIN, stand_clear
 
-    wide = _eval_draw(17)  # 0.96 m wide: opened to 0.41 rad its panel went through the resting wrist
+    wide = eval_draw(17)  # 0.96 m wide: opened to 0.41 rad its panel went through the resting wrist
     with open_robot("pybullet", world=wide, seed=0) as robot:
         gt = robot.ground_truth
         assert gt.swing_clearance(0.0) > 0.2  # shut, the door is well ahead of the robot
@@ -69,7 +63,7 @@ def test_a_wide_door_swung_open_meets_the_robot_at_rest_until_it_stands_clear():
     with open_robot("pybullet", world=clear, seed=0) as robot:
         gap = robot.ground_truth.swing_clearance(SWING_ANGLE)
         assert SWING_MARGIN <= gap < SWING_MARGIN + 0.01  # stepped back as far as needed, no further
-    narrow = _eval_draw(27)  # 0.71 m: the open panel stays 9 cm off the robot
+    narrow = eval_draw(27)  # 0.71 m: the open panel stays 9 cm off the robot
     assert stand_clear(narrow) == narrow
 
 

@@ -168,6 +168,11 @@ class DoorSpec:
         grip U(0.19, 0.25) m right of the right shoulder, the robot turned
         U(17, 23) deg to its right, and the right hand pulled across the body:
         0.16 of those doors opened, against 0.42 of right hinges.)
+
+        The draw does not know the robot's body: in front of a wide door the
+        panel, opened, can pass through the resting arm. ``romeo eval door``
+        and the CLI's drawn doors then step the robot back
+        (``romeo_sdk.world.stance.stand_clear``).
         """
         rng = np.random.default_rng(seed)
         u = lambda a, b: float(rng.uniform(a, b))  # noqa: E731

@@ -65,6 +65,8 @@ def test_a_wide_door_swung_open_meets_the_robot_at_rest_until_it_stands_clear():
         assert SWING_MARGIN <= gap < SWING_MARGIN + 0.01  # stepped back as far as needed, no further
     narrow = eval_draw(27)  # 0.71 m: the open panel stays 9 cm off the robot
     assert stand_clear(narrow) == narrow
+    with pytest.raises(DoorSpecError, match=r"stepping back \(at most 20 cm\) did not clear it"):
+        stand_clear(narrow, margin=1.0)  # no step back keeps a door a metre off
 
 
 def test_shared_mesh_handles_are_present():

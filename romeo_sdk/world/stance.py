@@ -44,12 +44,12 @@ def stand_clear(spec: DoorSpec, profile: str = "romeo", angle: float = SWING_ANG
         with open_robot(backend, profile, world=out, seed=int(out.seed or 0)) as robot:
             gap = robot.ground_truth.swing_clearance(angle)
         if gap >= margin:
-            return out
+            return out.validate()
         forward = out.robot.forward + (margin - gap) / math.cos(angle) + 0.001
         if forward - start > MAX_STEP_BACK:
             break
         out.robot.forward = forward
     raise DoorSpecError(
         f"the door swung to {math.degrees(angle):.1f} deg comes {100 * gap:+.1f} cm from the robot at rest "
-        f"(it must keep {100 * margin:.0f} cm), and stepping back {100 * MAX_STEP_BACK:.0f} cm does not "
-        f"clear it: give the spec's robot.forward yourself, or pick a narrower door")
+        f"(it must keep {100 * margin:.0f} cm), and stepping back (at most {100 * MAX_STEP_BACK:.0f} cm) did "
+        f"not clear it: give the spec's robot.forward yourself, or pick a narrower door")

@@ -25,12 +25,11 @@ def mesh_handle_dirs() -> list[Path]:
 
 
 def eval_draw(index: int, seed: int = 0) -> DoorSpec:
-    """Door ``index`` of ``romeo eval door --seed SEED`` as ``DoorSpec.random`` draws it, before the eval
-    steps the robot clear of the door's swing (``stand_clear``)."""
-    import numpy as np
+    """Door ``index`` of ``romeo eval door --seed SEED`` (no mesh handles) before the eval steps the robot
+    clear of the door's swing (``stand_clear``)."""
+    from romeo_sdk.evaluation.door_eval import door_drawn
 
-    rng = np.random.default_rng([seed, index, 5])
-    return DoorSpec.random(int(rng.integers(0, 2**31 - 1)))
+    return door_drawn(seed, index, [])
 
 
 @pytest.fixture(params=CONTRACT_BACKENDS)

@@ -26,13 +26,19 @@ REST_TOLERANCE = 0.05
 LIMIT_TOLERANCE = 0.005  # rad past the URDF limit (PyBullet's limits are soft) that counts as a violation
 
 
-def door_for(seed: int, index: int, mesh_dirs: list[str]):
-    """Door ``index`` of the eval with ``seed``, the robot standing clear of its swing (``stand_clear``)."""
+def door_drawn(seed: int, index: int, mesh_dirs: list[str]):
+    """Door ``index`` of the eval with ``seed`` as ``DoorSpec.random`` draws it."""
     from romeo_sdk.world.door_spec import DoorSpec
-    from romeo_sdk.world.stance import stand_clear
 
     rng = np.random.default_rng([seed, index, 5])
-    return stand_clear(DoorSpec.random(int(rng.integers(0, 2**31 - 1)), mesh_handle_dirs=mesh_dirs or None))
+    return DoorSpec.random(int(rng.integers(0, 2**31 - 1)), mesh_handle_dirs=mesh_dirs or None)
+
+
+def door_for(seed: int, index: int, mesh_dirs: list[str]):
+    """Door ``index`` of the eval with ``seed``, the robot standing clear of its swing (``stand_clear``)."""
+    from romeo_sdk.world.stance import stand_clear
+
+    return stand_clear(door_drawn(seed, index, mesh_dirs))
 
 
 class _Monitor:

@@ -16,6 +16,7 @@ from apps.door_opening.config import DoorAppConfig
 from apps.door_opening.geometry import DoorGeometry, rotation_about_line
 from romeo_sdk import open_robot
 from romeo_sdk.evaluation.door_eval import door_for
+from romeo_sdk.geometry import make_T, rot_x, rot_z
 from romeo_sdk.world.door_spec import DoorSpec, HandleSpec, LatchSpec, RobotPlacement
 from tests.conftest import eval_draw
 
@@ -100,6 +101,24 @@ def test_rotation_about_line_keeps_the_line():
     assert not np.allclose(M @ [0, 0, 0, 1.0], [0, 0, 0, 1.0])
 
 
+def test_the_screw_axis_of_a_held_hands_motion_is_the_line_it_turned_about():
+    from apps.door_opening.app import _screw_axis
+
+    n, c = np.array([0.1, -0.2, 0.97]), np.array([0.55, -0.12, 0.48])
+    n /= np.linalg.norm(n)
+    T0 = make_T(rot_x(0.3) @ rot_z(-1.1), [0.50, -0.05, 0.40])
+    T1 = rotation_about_line(n, c, math.radians(6)) @ T0
+    # a prior 6 mm off the line and 1 deg off its direction: the motion gives the line back
+    prior_n = rot_x(math.radians(1.0)) @ n
+    n_est, c_est = _screw_axis(T0, T1, prior_n, c + np.array([0.004, 0.0, 0.0]) + 0.05 * n)
+    assert np.allclose(n_est, n, atol=1e-9)
+    assert np.linalg.norm(np.cross(c_est - c, n)) < 1e-9  # on the line
+    assert abs((c_est - c) @ n - 0.05) < 5e-3  # and where along it the prior was
+    # no motion: the prior stands
+    n_same, c_same = _screw_axis(T0, T0, prior_n, c)
+    assert np.array_equal(n_same, prior_n) and np.array_equal(c_same, c)
+
+
 # --------------------------------------------------------------- end to end
 def test_opens_a_door_end_to_end_judged_by_ground_truth():
     from romeo_sdk.evaluation.door_eval import _judge_open, _Monitor
@@ -117,6 +136,24 @@ def test_opens_a_door_end_to_end_judged_by_ground_truth():
         # the app's door angle is its own perception of the panel: within 1.5 deg of the hinge
         assert abs(res.door_angle_rad - gt.hinge_angle()) < math.radians(1.5)
         assert res.sim_time_s < 40
+
+
+def test_a_lever_the_fixed_turn_path_fell_behind_on_turns_at_a_speed_and_the_door_opens():
+    """Door 118 of ``romeo eval door --seed 0`` (0.97 m, the lever 3.4 cm off the door): turned along
+    a path fixed from the perceived axis, the hand fell 25 mm behind it and the wrist yaw went past
+    its limit; turned as a twist about the axis the hand's own motion shows, it opens."""
+    from romeo_sdk.evaluation.door_eval import _judge_open, _Monitor
+
+    spec = door_for(0, 118, [])
+    with open_robot("pybullet", world=spec, seed=int(spec.seed)) as robot:
+        monitor = _Monitor(robot)
+        robot.clock.on_tick.append(monitor)
+        res = DoorOpeningApp(robot).run()
+        judged = _judge_open(robot, monitor)
+        unlatch = [p for p in res.phases if p.name == "unlatch"]
+        assert [p.outcome for p in unlatch] == ["ok"], res.one_line()
+        assert res.success and judged["success"], (res.one_line(), judged)
+        assert not judged["limit_violations"]
 
 
 def test_a_left_hinge_door_is_opened_and_closed_by_the_left_hand_the_right_arm_never_moving():

@@ -42,7 +42,7 @@ from romeo_sdk.control.pbvs import PBVSConfig, servo
 from romeo_sdk.control.posture import drive_to
 from romeo_sdk.control.whole_body import ControlResult
 from romeo_sdk.errors import RomeoError
-from romeo_sdk.geometry import make_T, pose_error
+from romeo_sdk.geometry import make_T, pose_error, so3_log
 from romeo_sdk.parts.camera import T_frame_optical
 from romeo_sdk.perception import make_localizer
 
@@ -62,6 +62,25 @@ def _reason_kind(reason: str) -> str:
     import re
 
     return re.sub(r"[-+]?\d+(\.\d+)?", "#", reason)
+
+
+def _screw_axis(T0: np.ndarray, T1: np.ndarray, n_prior: np.ndarray, c_prior: np.ndarray
+                ) -> tuple[np.ndarray, np.ndarray]:
+    """The line a rigid motion from ``T0`` to ``T1`` turns about: its direction and the point nearest ``c_prior``.
+
+    For a pure rotation, ``(I - R) c = p1 - R p0`` holds for every point ``c``
+    of the axis; least squares gives the one nearest the origin, moved along
+    the axis to the one nearest the prior. The direction keeps the sign of
+    ``n_prior``.
+    """
+    R = T1[:3, :3] @ T0[:3, :3].T
+    w = so3_log(R)
+    th = float(np.linalg.norm(w))
+    if th < 1e-6:
+        return n_prior, c_prior
+    n = w / th * (1.0 if w @ n_prior >= 0 else -1.0)
+    c = np.linalg.lstsq(np.eye(3) - R, T1[:3, 3] - R @ T0[:3, 3], rcond=None)[0]
+    return n, c + n * float(n @ (c_prior - c))
 
 
 class DoorOpeningApp:
@@ -641,9 +660,9 @@ class DoorOpeningApp:
     def _phase_unlatch(self) -> str:
         angle = self.turn_plan
         T0 = self._loop().sync()
-        d, T = self.door, self.cfg.turn_time_s
+        d = self.door
         self._posture_toward(d.turn(angle) @ T0)
-        self._follow(lambda t: d.turn(angle * min(1.0, t / T)) @ T0, T + 0.3, self._check_grasp, patient=True)
+        self._turn_lever(angle, T0)
         self._loop().wbc.set_posture_weight(self._loop().wbc.config.posture_weight)
         # the lever angle, as perceived; the held hand's turn when the hand hides the lever
         frame = self._frame()
@@ -665,6 +684,88 @@ class DoorOpeningApp:
             raise PhaseError(f"the lever turned only {math.degrees(turned):.0f} of {math.degrees(angle):.0f} deg "
                               f"({source})", retry=True)
         return f"lever turned {math.degrees(turned):.0f} deg ({source})"
+
+    def _turn_lever(self, angle: float, T0: np.ndarray) -> float:
+        """Turn the held lever down by ``angle`` about its axis (see ``_rotate_held``); raises if it stalls short."""
+        d = self.door
+        turned, why = self._rotate_held(d.normal * d.turn_sign(), d.axis_point, angle, T0, self.cfg.turn_time_s)
+        if why and turned < self.cfg.turn_check_share * angle:
+            raise PhaseError(f"the lever turned only {math.degrees(turned):.0f} of {math.degrees(angle):.0f} deg "
+                             f"({why})", retry=True)
+        return turned
+
+    def _rotate_held(self, axis: np.ndarray, point: np.ndarray, angle: float, T0: np.ndarray, duration: float,
+                     yield_room: float = 0.0) -> tuple[float, str]:
+        """Rotate the held hand by ``angle`` (> 0) about the line (``axis``, ``point``), at a speed, not along a path.
+
+        Each tick asks the QP for one tick of the rotation's twist from where
+        the hand is measured, and progress is the hand's measured rotation
+        since ``T0``. A path fixed at the start (the hand goal at each angle)
+        puts every millimetre the perceived axis is off into the goal; through
+        the rigid grasp the lever holds the hand on its true arc, the QP chases
+        the difference at full speed, and the weakest wrist joint saturates and
+        is driven back (eval door 13: the wrist roll at its 2.2 N m from 24 deg
+        of turn on, the hand 30 mm behind). A twist does not accumulate the
+        error, but through a held lever any velocity the lever cannot follow is
+        still fought out between the servos (eval door 2: the wrist roll
+        driven backward at 28 deg). So once the hand has turned
+        ``turn_refine_from``, the line is re-estimated from the hand's own
+        measured motion (the screw axis of ``T0`` to now), which is the true
+        axis wherever the grasp holds.
+
+        Ends at ``angle`` (within ``turn_tolerance``), or when the hand has not
+        gained ``turn_progress`` in ``turn_stall_s``, or after
+        ``turn_timeout_share`` times ``duration``, or (``yield_room`` > 0) where
+        a joint is driven against its command toward a limit that near
+        (``_back_driven``). Returns the angle made and why it ended short ("").
+        """
+        cfg, loop = self.cfg, self._loop()
+        n0 = np.asarray(axis, float) / np.linalg.norm(axis)
+        n, c = n0.copy(), np.asarray(point, float).copy()
+        rate = angle / duration
+        t0 = self.clock.now()
+        turned, best, best_t, why = 0.0, 0.0, t0, ""
+        against: dict[str, int] = {}
+        # a joint past its bound stays there, no further: brought back at the QP's return speed
+        # while the lever holds the hand, it is fought back by the rest of the arm (eval door 168:
+        # the wrist pitch held there, the wrist roll driven backward, the turn stalled at 15 deg)
+        return_speed, loop.wbc.config.return_speed = loop.wbc.config.return_speed, 0.0
+        try:
+            while True:
+                T_now = loop.sync()
+                w_rel = so3_log(T_now[:3, :3] @ T0[:3, :3].T)
+                turned = float(w_rel @ n0)
+                left = angle - turned
+                if left < cfg.turn_tolerance:
+                    break
+                now = self.clock.now()
+                if turned > best + cfg.turn_progress:
+                    best, best_t = turned, now
+                if now - best_t > cfg.turn_stall_s:
+                    why = f"stalled after {now - t0:.1f} s"
+                    break
+                if now - t0 > cfg.turn_timeout_share * duration:
+                    why = f"timed out after {now - t0:.1f} s"
+                    break
+                if turned >= cfg.turn_refine_from:
+                    n, c = _screw_axis(T0, T_now, n0, c)
+                t = now - t0
+                # a short ramp up, and a slow-down over the last few degrees (turn_gain per s)
+                w = n * min(rate * min(1.0, 0.1 + t / cfg.turn_ramp_s), cfg.turn_gain * left)
+                res = loop.wbc.step_twist(np.concatenate([np.cross(w, T_now[:3, 3] - c), w]))
+                if not res.ok:
+                    self.arm.stop()
+                    raise PhaseError(f"the QP refused the turn: {res.reason}")
+                loop.send(res)
+                self._tick()
+                self._check_grasp()
+                if yield_room > 0 and self._back_driven(res, against, yield_room):
+                    why = "a joint was driven back toward its limit"
+                    break
+        finally:
+            loop.wbc.config.return_speed = return_speed
+            self.arm.stop()
+        return turned, why
 
     def _latched_why(self) -> str:
         if self.turn_plan < self.cfg.turn_angle - 1e-9:
@@ -690,6 +791,7 @@ class DoorOpeningApp:
         T_ref = loop.sync() if opening else self.T_grasp_closed
         t0 = self.clock.now()
         last_read, best, best_t = -1.0, None, t0
+        checks = 0  # times the panel has not confirmed the hand's "there"
         angle = self._read_door(meter)
         tugged = not opening
         unturned = not opening
@@ -698,26 +800,32 @@ class DoorOpeningApp:
         reach = self._posture_for_arc(target - angle)
         speed0 = loop.wbc.config.max_linear_speed
         loop.wbc.config.max_linear_speed = max(speed0, cfg.pull_speed * self.hinge_radius)
+
+        def held_now() -> float:
+            # what the held hand says: its turn about the hinge since T_ref (the door closed,
+            # once the lever is back; where the swing started, before)
+            return d.opening_angle(T_ref[:3, :3], loop.sync()[:3, :3])
+
         while True:
             now = self.clock.now()
+            T_now = loop.sync()
+            held = d.opening_angle(T_ref[:3, :3], T_now[:3, :3])
             if now - last_read >= cfg.meter_period_s:
                 last_read = now
-                r = meter.read(self._frame(cfg.meter_resolution))
+                r = meter.read(self._frame(cfg.meter_resolution), expect=held)
                 if r.ok:
                     self._log_door(r.angle)
                     angle = r.angle
                     if r.hinge_radius is not None and 0.4 < r.hinge_radius < 1.4:
                         self.hinge_radius = r.hinge_radius
                     self.door_angle = angle
-            T_now = loop.sync()
-            held = d.opening_angle(T_ref[:3, :3], T_now[:3, :3])  # what the held hand says
             progress = sign * held
             if best is None or progress > best + 0.005:
                 best, best_t = progress, now
             if not tugged and held * self.hinge_radius > cfg.tug_distance:
                 tugged = True
                 self.arm.stop()
-                angle = self._read_door(meter)
+                angle = self._read_door(meter, held_now())
                 if angle < cfg.tug_min_angle:
                     raise PhaseError(f"the door did not move after a {100 * cfg.tug_distance:.0f} cm tug "
                                       f"(panel at {math.degrees(angle):.1f} deg): {self._latched_why()}",
@@ -726,11 +834,11 @@ class DoorOpeningApp:
                 # well past the latch's re-engage zone: let the lever back to rest for the wrist's sake
                 unturned = True
                 self.arm.stop()
-                angle = self._read_door(meter)
+                angle = self._read_door(meter, held_now())
                 self._unturn(angle)
                 # read the door again: a door the unturn let swing back (eval door 27: 4.1 to 0.0 deg)
                 # would otherwise put the arc's start, and what the hand says, off by that much
-                angle = self._read_door(meter)
+                angle = self._read_door(meter, held_now())
                 self._bound_body_joints(target + 0.05)  # with the hinge distance the swing has shown
                 reach = self._posture_for_arc(target - angle)
                 T_ref = d.swing(-angle, self.hinge_radius) @ loop.sync()  # the unturned hand, door closed
@@ -744,11 +852,19 @@ class DoorOpeningApp:
                 # hold on until the door is still: a door let go while it swings coasts on, into the
                 # arm or shut (the stopped hand absorbs its momentum through the grasp)
                 self.clock.sleep(cfg.settle_s)
-                angle = self._read_door(meter)
-                break
+                angle = self._read_door(meter, held_now())
+                if not (opening and angle < target - cfg.pull_confirm_tol and checks < cfg.pull_confirms):
+                    break
+                # the hand said the door was there, the panel says it is not: what the hand's turn is
+                # measured from was off (eval door 29: the hand said 22.5 deg, the panel 20.0, the
+                # hinge 20.0). Measure it from the panel from here on, and pull on
+                checks += 1
+                T_ref = d.swing(-angle, self.hinge_radius) @ loop.sync()
+                best, best_t = None, self.clock.now()
+                continue
             if now - best_t > cfg.pull_stall_s or now - t0 > cfg.pull_timeout_s:
                 self.arm.stop()
-                angle = self._read_door(meter)
+                angle = self._read_door(meter, held_now())
                 if opening and angle >= cfg.open_enough:
                     break
                 if not opening and angle <= 0.03:
@@ -896,15 +1012,15 @@ class DoorOpeningApp:
         back, q_end = self._unturn_reach(axis_n, axis_p, want, T0)
         if abs(back) < 1e-6:
             return
-        T = self.cfg.turn_time_s * 0.6 * abs(back) / max(abs(want), 1e-9)
         # the posture that draws the QP is the arc's end for the turned hand: toward the walk's last
         # configuration instead, or it drags the wrist to the far end of its range on the way back
         loop = self._loop()
         loop.wbc.reset_posture(q_end)
         loop.wbc.set_posture_weight(self.cfg.arc_posture_weight)
-        s = self._follow(lambda t: rotation_about_line(axis_n, axis_p, back * min(1.0, t / T)) @ T0, T + 0.2,
-                         self._check_grasp, yield_room=self.cfg.backdrive_room)
-        self.unturned_by = abs(back) * min(1.0, s / T)
+        made, _ = self._rotate_held(axis_n * math.copysign(1.0, back), axis_p, abs(back), T0,
+                                    self.cfg.turn_time_s * 0.6 * abs(back) / max(abs(want), 1e-9),
+                                    yield_room=self.cfg.backdrive_room)
+        self.unturned_by = max(0.0, made)
 
     def _unturn_reach(self, axis_n: np.ndarray, axis_p: np.ndarray, want: float, T0: np.ndarray
                       ) -> tuple[float, dict[str, float]]:
@@ -946,9 +1062,9 @@ class DoorOpeningApp:
             ik.bounds.update(saved)
         return done, q_done
 
-    def _read_door(self, meter: DoorAngleMeter) -> float:
+    def _read_door(self, meter: DoorAngleMeter, expect: float | None = None) -> float:
         for _ in range(3):
-            r = meter.read(self._frame(self.cfg.meter_resolution))
+            r = meter.read(self._frame(self.cfg.meter_resolution), expect)
             if r.ok:
                 self._log_door(r.angle)
                 self.door_angle = r.angle

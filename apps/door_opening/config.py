@@ -66,6 +66,13 @@ class DoorAppConfig:
     # 7. unlatch
     turn_angle: float = 50 * DEG  # handles unlatch at 25-45 deg; most stop at ~60 deg
     turn_time_s: float = 1.5
+    turn_ramp_s: float = 0.2  # the turn's speed ramps up over this long
+    turn_gain: float = 4.0  # 1/s: the last degrees of the turn slow down as the angle left times this
+    turn_tolerance: float = 0.5 * DEG  # the turn ends this near its angle (the hand's measured turn)
+    turn_timeout_share: float = 3.0  # the turn stops after this many turn times, however it goes
+    turn_progress: float = 1 * DEG  # a turn that gains less than this ...
+    turn_stall_s: float = 0.5  # ... in this long has stalled
+    turn_refine_from: float = 4 * DEG  # from this much turn on, the axis comes from the held hand's motion
     turn_check_share: float = 0.8  # measured lever turn / commanded turn that counts as turned
     turn_agree: float = 12 * DEG  # perceived and held-hand turn must agree this well to use perception
     # 8. pull
@@ -89,6 +96,8 @@ class DoorAppConfig:
     backdrive_room: float = 0.35  # rad
     open_angle: float = 0.41  # rad to pull to (success needs 0.35)
     open_enough: float = 0.37  # rad; a pull that stalls beyond this is taken as done
+    pull_confirm_tol: float = 0.01  # rad: a pull the hand says is done, the panel must confirm this near
+    pull_confirms: int = 2  # times the pull goes on where the panel does not
     pull_speed: float = 0.22  # rad/s of door rotation asked for
     pull_lead: float = 0.03  # rad the goal leads the measured hand along the arc
     pull_timeout_s: float = 8.0

@@ -40,6 +40,12 @@ class DoorMeterConfig:
     iterations: int = 120
     min_inliers: int = 60
     min_radius_angle: float = 0.06  # rad; below, the hinge distance is not observable
+    # the lines a panel can make: a door swings from shut (a little past, within the frame's play)
+    # to a right angle, about a hinge this far (m) from the handle axis
+    angle_range: tuple[float, float] = (-0.1, 1.6)
+    radius_range: tuple[float, float] = (0.3, 1.6)
+    expect_window: float = 0.12  # rad about an expected angle searched first (see ``read``)
+    expect_min_share: float = 0.5  # a line there must hold this share of the best line's inliers
     seed: int = 0
 
 
@@ -48,7 +54,18 @@ class DoorAngleMeter:
         self.door = door
         self.config = config or DoorMeterConfig()
 
-    def read(self, frame: RGBDFrame) -> DoorReading:
+    def read(self, frame: RGBDFrame, expect: float | None = None) -> DoorReading:
+        """The panel's angle in ``frame``; ``expect`` (rad): what another sensor says it is.
+
+        With ``expect`` (the rigidly held hand's turn about the hinge), the
+        panel's line is also looked for within ``expect_window`` of it, and
+        preferred if it holds ``expect_min_share`` of the best line's points:
+        the arm in front of the panel can line up with more points than the
+        panel shows (eval door 168: read 2 deg with the hinge at 23; there the
+        panel's line held 127 points against the arm's 153). A few stray points
+        near the hint do not outweigh a panel seen elsewhere, so a hand that
+        slipped on the grip cannot make the meter agree with it.
+        """
         c, d = self.config, self.door
         k = frame.intrinsics
         stride = max(1, k.width // 160)
@@ -65,6 +82,37 @@ class DoorAngleMeter:
         u, h = u[sel], h[sel]
         if len(u) < c.min_inliers:
             return DoorReading(False, reason=f"only {len(u)} depth points on the panel beside the handle")
+        best, best_n = self._ransac(u, h, None)
+        if expect is not None:
+            near, near_n = self._ransac(u, h, expect)
+            if near is not None and near_n >= max(c.min_inliers, c.expect_min_share * best_n):
+                best, best_n = near, near_n
+        if best is None or best_n < c.min_inliers:
+            return DoorReading(False, inliers=best_n, reason="no straight panel beside the handle")
+        a, b = best
+        inl = np.abs(h - (a + b * u)) / math.sqrt(1 + b * b) < c.threshold
+        b, a = np.polyfit(u[inl], h[inl], 1)
+        if not self._plausible(a, b):
+            return DoorReading(False, inliers=int(inl.sum()), reason="the panel's line fit no door swing")
+        angle = math.atan(-b)
+        radius = a / math.tan(angle) if angle > c.min_radius_angle else None
+        return DoorReading(True, angle, radius, int(inl.sum()))
+
+    def _plausible(self, a: float, b: float) -> bool:
+        """Whether the line ``h = a + b u`` is one a swinging panel can make.
+
+        The arm reaching to the handle makes lines too, and where it hides most
+        of the panel one can hold more points than the panel does (eval door
+        15: read -35 deg with the hinge at +23 deg; door 117: -34 at +23).
+        """
+        c = self.config
+        angle = math.atan(-b)
+        if not c.angle_range[0] <= angle <= c.angle_range[1]:
+            return False
+        return angle <= c.min_radius_angle or c.radius_range[0] <= a / math.tan(angle) <= c.radius_range[1]
+
+    def _ransac(self, u: np.ndarray, h: np.ndarray, expect: float | None) -> tuple[tuple[float, float] | None, int]:
+        c = self.config
         rng = np.random.default_rng(c.seed)
         best, best_n = None, 0
         for _ in range(c.iterations):
@@ -74,15 +122,12 @@ class DoorAngleMeter:
                 continue
             b = dh / du
             a = h[i] - b * u[i]
+            if not self._plausible(a, b):
+                continue
+            if expect is not None and abs(math.atan(-b) - expect) > c.expect_window:
+                continue
             res = np.abs(h - (a + b * u)) / math.sqrt(1 + b * b)
             n = int((res < c.threshold).sum())
             if n > best_n:
                 best, best_n = (a, b), n
-        if best is None or best_n < c.min_inliers:
-            return DoorReading(False, inliers=best_n, reason="no straight panel beside the handle")
-        a, b = best
-        inl = np.abs(h - (a + b * u)) / math.sqrt(1 + b * b) < c.threshold
-        b, a = np.polyfit(u[inl], h[inl], 1)
-        angle = math.atan(-b)
-        radius = a / math.tan(angle) if angle > c.min_radius_angle else None
-        return DoorReading(True, angle, radius, int(inl.sum()))
+        return best, best_n

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from romeo_sdk.errors import RomeoError
+from romeo_sdk.errors import DoorSpecError, RomeoError
 from romeo_sdk.figures import write_figures
 
 OPEN_HINGE = 0.35
@@ -96,7 +96,10 @@ def run_episode(seed: int, index: int, mode: str = "ours", close: bool = False,
     from apps.door_opening.seed_recipe import SeedRecipe
     from romeo_sdk.registry import open_robot
 
-    spec = door_for(seed, index, list(mesh_dirs))
+    try:
+        spec = door_for(seed, index, list(mesh_dirs))
+    except DoorSpecError as e:  # no stance clear of this door's swing: a failed setup, not a lost batch
+        return _setup_failed(seed, index, mode, close, mesh_dirs, e)
     row: dict = {"index": index, "door_seed": spec.seed, "mode": mode, "door": spec.to_dict()}
     with open_robot("pybullet", world=spec, seed=int(spec.seed or 0)) as robot:
         monitor = _Monitor(robot)
@@ -148,6 +151,18 @@ def run_episode(seed: int, index: int, mode: str = "ours", close: bool = False,
             why.append(f"self-collision: {row['self_collisions'][0]}")
         row["failed_phase"] = "judged"
         row["failure_reason"] = "; ".join(why)
+    return row
+
+
+def _setup_failed(seed: int, index: int, mode: str, close: bool, mesh_dirs: tuple[str, ...], e: Exception) -> dict:
+    """The row of a door no episode could be set up for: it counts as a failure, and takes no time."""
+    spec = door_drawn(seed, index, list(mesh_dirs))
+    row = {"index": index, "door_seed": spec.seed, "mode": mode, "door": spec.to_dict(), "success": False,
+           "app_success": False, "app_door_angle": None, "failed_phase": "setup", "failure_reason": str(e),
+           "sim_time_s": None, "wall_time_s": None, "phases": [], "hinge_rad": 0.0, "released": True,
+           "rest_error_rad": 0.0, "limit_violations": [], "self_collisions": []}
+    if close:
+        row.update(close_success=False, final_hinge_rad=0.0)
     return row
 
 
@@ -226,8 +241,10 @@ def _figures(rows: list[dict], close: bool) -> dict:
         "episodes": len(rows),
         "success_rate": len(ok) / len(rows),
         "close_success_rate": (sum(bool(r.get("close_success")) for r in rows) / len(rows)) if close else None,
-        "episode_sim_time_s_median": float(np.median([r["sim_time_s"] for r in rows])),
-        "episode_wall_s_median": float(np.median([r["wall_time_s"] for r in rows])),
+        # over the episodes that ran: a door refused at setup (see _setup_failed) took no time
+        "episode_sim_time_s_median": _median([r["sim_time_s"] for r in rows]),
+        "episode_wall_s_median": _median([r["wall_time_s"] for r in rows]),
+        "setup_failures": sum(1 for r in rows if r["failed_phase"] == "setup"),
         "app_says_success_but_judged_failed": sum(1 for r in rows if r["app_success"] and not r["success"]),
         "judged_success_but_app_says_failed": sum(1 for r in rows if r["success"] and not r["app_success"]),
         "failures_by_phase": dict(sorted(fails.items(), key=lambda kv: -kv[1])),
@@ -238,6 +255,11 @@ def _figures(rows: list[dict], close: bool) -> dict:
         s = [r for r in rows if r["door"]["hinge_side"] == side]
         fig[f"success_rate_hinge_{side}"] = (sum(r["success"] for r in s) / len(s)) if s else None
     return fig
+
+
+def _median(values: list) -> float:
+    ran = [v for v in values if v is not None]
+    return float(np.median(ran)) if ran else math.nan
 
 
 def _print_table(out: dict, modes: list[str]) -> None:

@@ -53,7 +53,7 @@ def write_door_report(rows: list[dict], path: Path) -> Path:
                 names.append(p["name"])
     data = [[p["sim_time_s"] for r in ours for p in r["phases"] if p["name"] == n] for n in names]
     if data:
-        ax.boxplot(data, vert=False, labels=names)
+        ax.boxplot(data, orientation="horizontal", tick_labels=names)
     ax.set_xlabel("simulated time per phase (s)")
     ax.set_title(f"time per phase ({modes[0]})")
     fig.suptitle(f"door episodes: {len(ours)} doors, success rate "

@@ -398,8 +398,11 @@ def test_where_the_open_doors_handle_is_out_of_reach_the_fist_presses_the_door_s
 
 
 def test_a_missed_grasp_on_the_open_door_is_retried_and_the_door_closed():
+    # door 11 of ``romeo eval door --seed 0``: its open door's handle is in reach (on ``door()`` the
+    # pre-grasp there would enter the panel, and the fist presses the door shut instead)
+    spec = door_for(0, 11, [])
     state = {"missed": False}
-    with open_robot("pybullet", world=door(), seed=109) as robot:
+    with open_robot("pybullet", world=spec, seed=int(spec.seed)) as robot:
         hw = robot.hardware
 
         def miss(phase: str) -> None:

@@ -825,7 +825,7 @@ class DoorOpeningApp:
             if not tugged and held * self.hinge_radius > cfg.tug_distance:
                 tugged = True
                 self.arm.stop()
-                angle = self._read_door(meter, held_now())
+                angle = self._read_held(meter, held_now())
                 if angle < cfg.tug_min_angle:
                     raise PhaseError(f"the door did not move after a {100 * cfg.tug_distance:.0f} cm tug "
                                       f"(panel at {math.degrees(angle):.1f} deg): {self._latched_why()}",
@@ -834,11 +834,11 @@ class DoorOpeningApp:
                 # well past the latch's re-engage zone: let the lever back to rest for the wrist's sake
                 unturned = True
                 self.arm.stop()
-                angle = self._read_door(meter, held_now())
+                angle = self._read_held(meter, held_now())
                 self._unturn(angle)
                 # read the door again: a door the unturn let swing back (eval door 27: 4.1 to 0.0 deg)
                 # would otherwise put the arc's start, and what the hand says, off by that much
-                angle = self._read_door(meter, held_now())
+                angle = self._read_held(meter, held_now())
                 self._bound_body_joints(target + 0.05)  # with the hinge distance the swing has shown
                 reach = self._posture_for_arc(target - angle)
                 T_ref = d.swing(-angle, self.hinge_radius) @ loop.sync()  # the unturned hand, door closed
@@ -852,7 +852,7 @@ class DoorOpeningApp:
                 # hold on until the door is still: a door let go while it swings coasts on, into the
                 # arm or shut (the stopped hand absorbs its momentum through the grasp)
                 self.clock.sleep(cfg.settle_s)
-                angle = self._read_door(meter, held_now())
+                angle = self._read_held(meter, held_now())
                 if not (opening and angle < target - cfg.pull_confirm_tol and checks < cfg.pull_confirms):
                     break
                 # the hand said the door was there, the panel says it is not: what the hand's turn is
@@ -864,7 +864,7 @@ class DoorOpeningApp:
                 continue
             if now - best_t > cfg.pull_stall_s or now - t0 > cfg.pull_timeout_s:
                 self.arm.stop()
-                angle = self._read_door(meter, held_now())
+                angle = self._read_held(meter, held_now())
                 if opening and angle >= cfg.open_enough:
                     break
                 if not opening and angle <= 0.03:
@@ -1072,6 +1072,27 @@ class DoorOpeningApp:
             self.clock.sleep(0.05)
         raise PhaseError(f"the door panel is out of sight: {r.reason}")
 
+    def _read_held(self, meter: DoorAngleMeter, held: float) -> float:
+        """The panel's angle, read again with the camera aimed at it if it disagrees with the held hand.
+
+        The trunk turn that helps the pull turns the camera too: on eval door
+        54 it looked at the floor by the end of the pull, and the meter read
+        the door frame's edge (-0.9 deg with the hand and the hinge at 23.2),
+        then a stray line (41.8). The pull went on from the wrong reading, and
+        the retract planned around a panel at 42 deg.
+        """
+        angle = self._read_door(meter, held)
+        if abs(angle - held) <= self.cfg.meter_doubt:
+            return angle
+        d = self.door
+        S = d.swing(held, self.hinge_radius)
+        beside = d.axis_point + d.toward_hinge * float(np.mean(meter.config.u_range))
+        try:
+            self._look_at(S[:3, :3] @ beside + S[:3, 3])
+        except PhaseError:
+            return angle
+        return self._read_door(meter, held)
+
     def _phase_release(self) -> str:
         # only to the pre-shape: fully open, straight fingers would sweep into the panel behind the grip
         self._open_hand(self.grip_spec.preshape_aperture)
@@ -1116,7 +1137,8 @@ class DoorOpeningApp:
         return f"arm at rest{hand}"
 
     def _panel_gaps(self, q: dict[str, float], links: tuple[str, ...] | None = None,
-                    angle: float | None = None, fist: bool | None = None) -> np.ndarray:
+                    angle: float | None = None, fist: bool | None = None,
+                    head: dict[str, float] | None = None) -> np.ndarray:
         """How far in front of the open panel (as perceived: hinge, angle, face) the robot at ``q`` is.
 
         One distance per item: each link's convex hull (the one the QP uses
@@ -1125,7 +1147,8 @@ class DoorOpeningApp:
         (they reach several centimetres past it; a fist's box corners once the
         hand has closed, and, on its way to rest, how far the grip lies outside
         its grasp region, see ``_grip_clearance``). Items beside the panel get +inf.
-        ``angle`` defaults to the door's, ``fist`` (the hand's shape) to the hand's now.
+        ``angle`` defaults to the door's, ``fist`` (the hand's shape) to the hand's now,
+        ``head`` (its joints) to where the head is.
         """
         d = self.door
         ang = (self.door_angle or 0.0) if angle is None else angle
@@ -1135,7 +1158,7 @@ class DoorOpeningApp:
         hinge = d.hinge_point(self.hinge_radius)
         u = S[:3, :3] @ -d.toward_hinge  # along the panel, hinge -> free edge
         wbc = self._loop().wbc
-        self.ik.set({**self._body_posture(), **self._head_q(), **q})
+        self.ik.set({**self._body_posture(), **(self._head_q() if head is None else head), **q})
 
         def gap(P: np.ndarray) -> float:
             along = (P - hinge) @ u
@@ -1296,6 +1319,8 @@ class DoorOpeningApp:
                 # the pre-shaped fingers would sweep the panel: the fist reaches less far
                 self._close_fist(wait=True, off_grip=True)
                 found = self._route(self._arm_q(), rest)
+            if found is None and self._head_level():
+                found = self._route(self._arm_q(), rest)
             if found is not None:
                 route = found
                 break
@@ -1318,6 +1343,32 @@ class DoorOpeningApp:
             if not drive_to(self.arm, self.clock, q_to, timeout=self.cfg.rest_timeout_s,
                             tolerance=self.cfg.rest_tolerance, straight=True):
                 raise PhaseError("the arm did not get back to rest")
+
+    def _head_level(self) -> bool:
+        """Level the head (as at rest) where that keeps it clear of the panel; whether it moved.
+
+        The trunk turning back to rest carries the head along: turned down
+        toward the door, it came within 1.4 cm of the open panel on eval door
+        156, and no way back to rest was clear of it.
+        """
+        if self.head is None or self.door_angle is None:
+            return False
+        rest = self.robot.profile.postures.get("rest", {})
+        level = {j: rest.get(j, 0.0) for j in self.head.joint_names}
+        now = self._head_q()
+        if max(abs(level[j] - now[j]) for j in level) < self.cfg.head_tolerance:
+            return False
+        body, arm = tuple(self.arm.spec.self_collision_against), self._arm_q()
+        floor = np.minimum(self.cfg.body_panel_margin, self._panel_gaps(arm, body) - 0.005)
+        for k in range(1, 7):
+            head = {j: now[j] + (level[j] - now[j]) * k / 6 for j in level}
+            if np.any(self._panel_gaps(arm, body, head=head) < floor):
+                return False
+        try:
+            self._head_to(level)
+        except PhaseError:
+            return False
+        return True
 
     def _route(self, q: dict[str, float], goal: dict[str, float]) -> list[dict[str, float]] | None:
         """Joint-space waypoints from ``q`` to ``goal`` clear of the panel: straight, or via one known configuration."""

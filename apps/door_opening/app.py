@@ -47,7 +47,7 @@ from romeo_sdk.parts.camera import T_frame_optical
 from romeo_sdk.perception import make_localizer
 
 from .config import DoorAppConfig
-from .door_meter import DoorAngleMeter, DoorMeterConfig
+from .door_meter import DoorAngleMeter, DoorMeterConfig, DoorReading
 from .episode import EpisodeResult, PhaseError, PhaseRecord
 from .geometry import DoorGeometry, angle_between, rotation_about_line
 
@@ -813,10 +813,15 @@ class DoorOpeningApp:
             if now - last_read >= cfg.meter_period_s:
                 last_read = now
                 r = meter.read(self._frame(cfg.meter_resolution), expect=held)
-                if r.ok:
+                # a panel the turned camera barely sees reads wrong (eval door 73, from 19 deg on: 15.5
+                # then 22.2 deg with the hand at 21.5 and 22.7, on 270 and 147 points against 3000 and
+                # more, the hinge then 1.52 and 1.12 m away for 0.90): take its angle only where the
+                # hand agrees, and its hinge distance not at all
+                seen = r.ok and r.inliers >= cfg.meter_trust_inliers
+                if r.ok and (seen or abs(r.angle - held) <= cfg.meter_doubt):
                     self._log_door(r.angle)
                     angle = r.angle
-                    if r.hinge_radius is not None and 0.4 < r.hinge_radius < 1.4:
+                    if seen and r.hinge_radius is not None and 0.4 < r.hinge_radius < 1.4:
                         self.hinge_radius = r.hinge_radius
                     self.door_angle = angle
             progress = sign * held
@@ -1063,35 +1068,47 @@ class DoorOpeningApp:
         return done, q_done
 
     def _read_door(self, meter: DoorAngleMeter, expect: float | None = None) -> float:
+        return self._reading(meter, expect).angle
+
+    def _reading(self, meter: DoorAngleMeter, expect: float | None = None) -> DoorReading:
         for _ in range(3):
             r = meter.read(self._frame(self.cfg.meter_resolution), expect)
             if r.ok:
                 self._log_door(r.angle)
                 self.door_angle = r.angle
-                return r.angle
+                return r
             self.clock.sleep(0.05)
         raise PhaseError(f"the door panel is out of sight: {r.reason}")
 
     def _read_held(self, meter: DoorAngleMeter, held: float) -> float:
-        """The panel's angle, read again with the camera aimed at it if it disagrees with the held hand.
+        """The door's angle where the panel and the held hand (``held``) may disagree.
 
         The trunk turn that helps the pull turns the camera too: on eval door
         54 it looked at the floor by the end of the pull, and the meter read
         the door frame's edge (-0.9 deg with the hand and the hinge at 23.2),
-        then a stray line (41.8). The pull went on from the wrong reading, and
-        the retract planned around a panel at 42 deg.
+        then a stray line (41.8); the retract then planned around a panel at
+        42 deg. A reading that disagrees is taken again with the camera aimed
+        at the panel. A panel seen well wins (eval door 29: the hand said 22.5
+        deg, the panel and the hinge 20.0); one still barely seen, on fewer than
+        ``meter_trust_inliers`` points, gives way to the hand.
         """
-        angle = self._read_door(meter, held)
-        if abs(angle - held) <= self.cfg.meter_doubt:
-            return angle
-        d = self.door
-        S = d.swing(held, self.hinge_radius)
-        beside = d.axis_point + d.toward_hinge * float(np.mean(meter.config.u_range))
-        try:
-            self._look_at(S[:3, :3] @ beside + S[:3, 3])
-        except PhaseError:
-            return angle
-        return self._read_door(meter, held)
+        cfg = self.cfg
+        r = self._reading(meter, held)
+        if abs(r.angle - held) > cfg.meter_doubt:
+            d = self.door
+            S = d.swing(held, self.hinge_radius)
+            beside = d.axis_point + d.toward_hinge * float(np.mean(meter.config.u_range))
+            try:
+                self._look_at(S[:3, :3] @ beside + S[:3, 3])
+                r = self._reading(meter, held)
+            except PhaseError:
+                pass
+        if abs(r.angle - held) > cfg.meter_doubt and r.inliers < cfg.meter_trust_inliers:
+            self._event(self.phase, "note", f"the panel, barely seen ({r.inliers} points), read "
+                        f"{math.degrees(r.angle):.1f} deg; the held hand's {math.degrees(held):.1f} is taken")
+            self.door_angle = held
+            return held
+        return r.angle
 
     def _phase_release(self) -> str:
         # only to the pre-shape: fully open, straight fingers would sweep into the panel behind the grip
@@ -1121,14 +1138,20 @@ class DoorOpeningApp:
             # beside the handle where the pull left it (the trunk that turned with the pull turned
             # the camera too, and at rest it may see only the floor)
             d = self.door
-            S = d.swing(self.door_angle or 0.0, self.hinge_radius)
+            settled = self.door_angle or 0.0
+            S = d.swing(settled, self.hinge_radius)
             beside = d.axis_point + d.toward_hinge * float(np.mean(DoorMeterConfig().u_range))
             try:
                 self._look_at(S[:3, :3] @ beside + S[:3, 3])
-                angle = self._read_door(DoorAngleMeter(self.door))
+                r = self._reading(DoorAngleMeter(self.door), expect=self.door_angle)
+                if r.inliers < self.cfg.meter_trust_inliers:
+                    # eval door 73: 0.5 deg on a panel at 24.7, the view at rest mostly of the floor
+                    raise PhaseError(f"the panel is barely in view, {r.inliers} points")
+                angle = r.angle
             except PhaseError as e:  # the arm at rest may hide the panel: say so, keep the settled angle
+                self.door_angle = settled
                 return (f"arm at rest{hand}; the door was not re-measured ({e.reason}); "
-                        f"it was let go, still, at {math.degrees(self.door_angle or 0.0):.1f} deg")
+                        f"it was let go, still, at {math.degrees(settled):.1f} deg")
             if angle < self.cfg.open_enough - 0.02:
                 raise PhaseError(f"after the retract the door is at {math.degrees(angle):.1f} deg: "
                                  f"the arm pushed it back")

@@ -99,6 +99,7 @@ class DoorAppConfig:
     pull_confirm_tol: float = 0.01  # rad: a pull the hand says is done, the panel must confirm this near
     pull_confirms: int = 2  # times the pull goes on where the panel does not
     meter_doubt: float = 0.04  # rad between panel and held hand beyond which the camera is aimed at the panel
+    meter_trust_inliers: int = 400  # panel points a reading needs for its hinge distance, or to overrule the hand
     pull_speed: float = 0.22  # rad/s of door rotation asked for
     pull_lead: float = 0.03  # rad the goal leads the measured hand along the arc
     pull_timeout_s: float = 8.0

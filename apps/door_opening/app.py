@@ -116,7 +116,7 @@ class DoorOpeningApp:
         self.press: tuple[np.ndarray, np.ndarray, float] | None = None
         self.q_press: list[dict[str, float]] = []
         self.fist = False  # the hand closed empty: _panel_gaps checks the fist's box, not the open fingers
-        self.fist_off_grip = False  # ... and that the fist keeps off the grip (on its way to rest)
+        self.off_grip = False  # ... and that the hand (fist or open) keeps off the grip on its way to rest
         self.ik = KinematicIK(robot.model, margin=self.cfg.plan_margin)
 
     def _use_arm(self, name: str) -> None:
@@ -1127,7 +1127,7 @@ class DoorOpeningApp:
         if self.fist:
             # it went to rest as a fist; it opens only where its open fingers keep clear of the panel
             opens = bool(np.all(self._panel_gaps(self._arm_q(), fist=False) >= self.cfg.finger_panel_margin))
-            self.fist_off_grip = False
+            self.off_grip = False
             hand = " (the hand went as a fist" + (
                 ")" if opens else ", and stays closed: open, it would touch the panel)")
         if opens:
@@ -1197,7 +1197,7 @@ class DoorOpeningApp:
             T_tip = self.ik.T_base(wbc.arm.tip_frame)
             fingers = self._fist_corners() if fist else np.asarray(self.grip_spec.preshape_points, float).reshape(-1, 3)
             out += [gap(P[None]) for P in (T_tip[:3, 3], *(fingers @ T_tip[:3, :3].T + T_tip[:3, 3]))]
-            if fist and self.fist_off_grip:  # and a fist keeps off the grip, or it closes on the lever
+            if self.off_grip:  # a fist closes on the lever it comes over; open fingers catch on it
                 out.append(self._grip_clearance(T_tip))
         return np.array(out)
 
@@ -1225,7 +1225,7 @@ class DoorOpeningApp:
 
     def _open_hand(self, aperture: float) -> None:
         self.hand.set_aperture(aperture)
-        self.fist = self.fist_off_grip = False
+        self.fist = self.off_grip = False
 
     def _close_fist(self, wait: bool = False, off_grip: bool = False) -> None:
         """Close the empty hand: its curled fingers (``fist_box``) reach less far than the pre-shape's.
@@ -1233,7 +1233,7 @@ class DoorOpeningApp:
         ``off_grip``: the panel checks also keep the fist off the grip from now on.
         """
         self.hand.set_aperture(0.0)
-        self.fist, self.fist_off_grip = True, off_grip
+        self.fist, self.off_grip = True, off_grip
         if wait:
             t_end = self.clock.now() + 1.5
             while self.hand.aperture() > 0.05 and self.clock.now() < t_end:
@@ -1307,12 +1307,22 @@ class DoorOpeningApp:
         if body:
             g_body = self._panel_gaps(q0, body)
             floor_body = np.minimum(self.cfg.body_panel_margin if fingers else 0.0, g_body - 0.005)
-        for k in range(1, samples + 1):
-            q = {n: q0[n] + (q1[n] - q0[n]) * k / samples for n in q0}
-            if np.any(self._panel_gaps(q)[:n_items] < floor):
-                return False
-            if body and np.any(self._panel_gaps(q, body) < floor_body):
-                return False
+        # the straight joint-space line is not the QP's, which keeps the arm off the body: check it
+        # the same way (eval door 3: from where a short back-off left it, the wrist went through
+        # the body on its way to rest)
+        loop, head = self._loop(), self._head_q()
+        sc_floor = min(self.cfg.self_collision_gap, loop.wbc.self_collision_gap(q0, head) - 0.002)
+        try:
+            for k in range(1, samples + 1):
+                q = {n: q0[n] + (q1[n] - q0[n]) * k / samples for n in q0}
+                if np.any(self._panel_gaps(q)[:n_items] < floor):
+                    return False
+                if body and np.any(self._panel_gaps(q, body) < floor_body):
+                    return False
+                if loop.wbc.self_collision_gap(q, head) < sc_floor:
+                    return False
+        finally:
+            loop.sync()
         return True
 
     def _head_q(self) -> dict[str, float]:
@@ -1360,8 +1370,10 @@ class DoorOpeningApp:
             except PhaseError:
                 pass
         else:
-            if not self._path_clear(self._arm_q(), rest, fingers=False):
+            found = self._route(self._arm_q(), rest, fingers=False)
+            if found is None:
                 raise PhaseError("no way back to rest that clears the open door; the arm holds here")
+            route = found
         for q_to in route:
             if not drive_to(self.arm, self.clock, q_to, timeout=self.cfg.rest_timeout_s,
                             tolerance=self.cfg.rest_tolerance, straight=True):
@@ -1393,13 +1405,39 @@ class DoorOpeningApp:
             return False
         return True
 
-    def _route(self, q: dict[str, float], goal: dict[str, float]) -> list[dict[str, float]] | None:
-        """Joint-space waypoints from ``q`` to ``goal`` clear of the panel: straight, or via one known configuration."""
-        if self._path_clear(q, goal):
+    def _route(self, q: dict[str, float], goal: dict[str, float], fingers: bool = True
+               ) -> list[dict[str, float]] | None:
+        """Joint-space waypoints from ``q`` to ``goal`` clear of the panel (see ``_path_clear``).
+
+        Straight, or via one known configuration; with ``fingers=False`` (the
+        last resort), via a random one too.
+        """
+        if self._path_clear(q, goal, fingers=fingers):
             return [goal]
         vias = [self._posture("ready"), *({**self._posture("ready"), **q} for q in self._seed_postures())]
         for via in [*vias, *reversed(self.q_plan or [])]:
-            if self._path_clear(q, via) and self._path_clear(via, goal):
+            if self._path_clear(q, via, fingers=fingers) and self._path_clear(via, goal, fingers=fingers):
+                return [via, goal]
+        return None if fingers else self._random_via(q, goal)
+
+    def _random_via(self, q: dict[str, float], goal: dict[str, float]) -> list[dict[str, float]] | None:
+        """Two straight legs through a random configuration near the line from ``q`` to ``goal``.
+
+        Where the pull left the arm in a configuration none of the known ones
+        leads out of (eval door 3: the wrist at the elbow yaw's limit, and the
+        straight way to rest through the body). Seeded, and bounded in tries.
+        """
+        cfg = self.cfg
+        rng = np.random.default_rng(cfg.via_seed)
+        limits = self.ik.limits(list(q))
+        for _ in range(cfg.via_tries):
+            t = rng.uniform(0.2, 0.8)
+            via = {}
+            for n in q:
+                lo, hi = limits[n]
+                v = q[n] + t * (goal[n] - q[n]) + rng.normal(0.0, cfg.via_spread)
+                via[n] = float(min(hi - cfg.plan_margin, max(lo + cfg.plan_margin, v)))
+            if self._path_clear(q, via, fingers=False) and self._path_clear(via, goal, fingers=False):
                 return [via, goal]
         return None
 
@@ -1416,8 +1454,19 @@ class DoorOpeningApp:
         T = self._loop().sync()
         palm = -T[:3, 1] * 0.03
         up, c = self.door.up, self.cfg
-        self._straight_off([palm + n * c.retract_back + up * c.retract_up, palm + n * 0.05 - up * 0.10,
-                            n * 0.03 - up * 0.14], "backing the hand off the door")
+        try:
+            self._straight_off([palm + n * c.retract_back + up * c.retract_up, palm + n * 0.05 - up * 0.10,
+                                n * 0.03 - up * 0.14], "backing the hand off the door")
+        except PhaseError as e:
+            # a wrist the pull left at its limits may stop short of every line, yet with the hand off
+            # the lever (eval door 3: 4.8 cm off the grip, at the elbow yaw's limit); the way to rest
+            # is then planned from here, checked to keep off the grip as well as the panel
+            clear = self._grip_clearance(self._loop().sync())
+            if clear < c.back_off_grip_clear:
+                raise
+            self.off_grip = True
+            self._event("retract", "note", f"{e.reason}; the hand is {100 * clear:.1f} cm off the grip, "
+                        f"and goes to rest from here")
 
     # ------------------------------------------------------------ close
     def _open_door(self) -> DoorGeometry:

@@ -113,6 +113,11 @@ class DoorAppConfig:
     retract_back: float = 0.10  # m away from the door before going to rest
     retract_up: float = 0.03
     retreat_orientation_weight: float = 0.03  # the QP's orientation weight while the open hand backs off
+    back_off_grip_clear: float = 0.03  # m off the grip a hand that backed off short must be, to go to rest
+    self_collision_gap: float = 0.005  # m the arm keeps from the body on a joint-space path to rest
+    via_tries: int = 40  # random configurations the way to rest may go through, where no known one does
+    via_spread: float = 0.5  # rad, their spread about the straight line
+    via_seed: int = 0
     rest_tolerance: float = 0.03  # rad per joint
     rest_approach_height: float = 0.10  # m above the rest hand the Cartesian retract ends
     panel_margin: float = 0.02  # m the arm's hulls keep in front of the open panel on its way to rest

@@ -279,6 +279,19 @@ class WholeBodyController:
             cache[link] = np.vstack(pts) if pts else np.zeros((0, 3))
         return cache[link]
 
+    def self_collision_gap(self, q: dict[str, float], head: dict[str, float] | None = None) -> float:
+        """Smallest distance (m) between the arm's and the body's hulls with the model seated at ``q``.
+
+        For a caller that moves the arm without the QP (a joint-space path to
+        rest) and must check that path against the body as the QP would. It
+        leaves the model at ``q``: the caller re-seats it (``ArmLoop.sync``).
+        +inf where self-collisions are not modelled.
+        """
+        if self.collisions is None:
+            return math.inf
+        self.set_state(q, head)
+        return min((float(d.min_distance) for d in self.robot.distances()), default=math.inf)
+
     def joint_range(self, name: str) -> tuple[float, float]:
         """A joint's full range here: its URDF limits less the profile's margin (``bound_joint`` narrows it)."""
         names = self.joint_names + tuple(self.head_joints)

@@ -792,9 +792,12 @@ class DoorOpeningApp:
         t0 = self.clock.now()
         last_read, best, best_t = -1.0, None, t0
         checks = 0  # times the panel has not confirmed the hand's "there"
+        cut = None  # the target, where the arm's reach has cut it short
         angle = self._read_door(meter)
         tugged = not opening
         unturned = not opening
+        if opening:
+            self.unturned_by = 0.0
         if opening:
             self._bound_body_joints(target + 0.05)
         reach = self._posture_for_arc(target - angle)
@@ -850,7 +853,7 @@ class DoorOpeningApp:
                 best, best_t = None, self.clock.now()
                 if reach < target - angle - 1e-3:
                     # the arm runs out of reach before the door gets there: pull to the end of the reach
-                    target = angle + reach
+                    target, cut = angle + reach, target
             done = (max(angle, held) >= target - 0.005) if opening else (angle <= target + 0.01 and held <= 0.01)
             if done:
                 self.arm.stop()
@@ -858,6 +861,23 @@ class DoorOpeningApp:
                 # arm or shut (the stopped hand absorbs its momentum through the grasp)
                 self.clock.sleep(cfg.settle_s)
                 angle = self._read_held(meter, held_now())
+                if cut is not None and angle < cut - 0.01 and \
+                        self.turned - self.unturned_by > cfg.unturn_final_leave + 0.02:
+                    # at the end of the arm's reach, short of the target: the lever, let back to rest
+                    # but for a few degrees, leaves the wrist more of the arc (eval doors 150 and 169
+                    # stopped at 19.7 and 19.8 deg with it 10 deg short of rest)
+                    goal, cut = cut, None
+                    self._unturn(angle, leave=cfg.unturn_final_leave)
+                    angle = self._read_held(meter, held_now())
+                    reach = self._posture_for_arc(goal - angle)
+                    T_ref = d.swing(-angle, self.hinge_radius) @ loop.sync()
+                    best, best_t = None, self.clock.now()
+                    if reach > 0.005:
+                        # to the new end of the reach, not further: pulled on until it stalls at the
+                        # edge of its reach, the held door back-drove the wrist yaw 6 mrad past its
+                        # limit (eval door 86)
+                        target = angle + reach
+                        continue
                 if not (opening and angle < target - cfg.pull_confirm_tol and checks < cfg.pull_confirms):
                     break
                 # the hand said the door was there, the panel says it is not: what the hand's turn is
@@ -870,7 +890,7 @@ class DoorOpeningApp:
             if now - best_t > cfg.pull_stall_s or now - t0 > cfg.pull_timeout_s:
                 self.arm.stop()
                 angle = self._read_held(meter, held_now())
-                if opening and angle >= cfg.open_enough:
+                if opening and angle >= cfg.open_enough - 0.02:  # as the end of the reach is judged below
                     break
                 if not opening and angle <= 0.03:
                     break
@@ -1000,20 +1020,23 @@ class DoorOpeningApp:
         st = self.arm.state()
         return dict(zip(st.names, st.position, strict=True))
 
-    def _unturn(self, door_angle: float) -> None:
+    def _unturn(self, door_angle: float, leave: float | None = None) -> None:
         """The latch is clear: let the lever back toward rest, so the wrist has its range for the pull.
 
         It goes back as far as ``_unturn_reach`` finds room for, and stops early
         where a joint is driven against its command (``_back_driven``): the
         pull then starts with the lever partly turned, which costs reach, not
-        safety.
+        safety. ``leave``: how far short of rest the lever stays (``unturn_short``
+        by default); a second call lets it back further from where the first
+        left it.
         """
         d = self.door
         S = d.swing(door_angle, self.hinge_radius)
         axis_n, axis_p = S[:3, :3] @ d.normal, S[:3, :3] @ d.axis_point + S[:3, 3]
         T0 = self._loop().sync()
-        self.unturned_by = 0.0
-        want = -d.turn_sign() * max(0.0, self.turned - self.cfg.unturn_short)
+        before = self.unturned_by
+        leave = self.cfg.unturn_short if leave is None else leave
+        want = -d.turn_sign() * max(0.0, self.turned - before - leave)
         back, q_end = self._unturn_reach(axis_n, axis_p, want, T0)
         if abs(back) < 1e-6:
             return
@@ -1025,7 +1048,7 @@ class DoorOpeningApp:
         made, _ = self._rotate_held(axis_n * math.copysign(1.0, back), axis_p, abs(back), T0,
                                     self.cfg.turn_time_s * 0.6 * abs(back) / max(abs(want), 1e-9),
                                     yield_room=self.cfg.backdrive_room)
-        self.unturned_by = max(0.0, made)
+        self.unturned_by = before + max(0.0, made)
 
     def _unturn_reach(self, axis_n: np.ndarray, axis_p: np.ndarray, want: float, T0: np.ndarray
                       ) -> tuple[float, dict[str, float]]:

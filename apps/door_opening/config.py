@@ -86,6 +86,7 @@ class DoorAppConfig:
     # than the lever's (the grip gives), and a hand that drives the lever into its rest stop fights
     # the grasp (eval door 33: the wrist was thrown back 53 deg and the door shut from 4 deg)
     unturn_short: float = 10 * DEG
+    unturn_final_leave: float = 4 * DEG  # short of rest, where the arm's reach ends the pull short
     unturn_joint_room: float = 0.12  # rad every joint keeps from its limit while the lever goes back
     # a joint commanded faster than backdrive_cmd (rad/s) that runs the other way faster than
     # backdrive_speed for backdrive_ticks ticks, toward a limit backdrive_room near, is driven by

@@ -174,6 +174,19 @@ def test_hull_points_are_the_collision_hulls_in_the_link_frame(wbc):
     assert len(wbc.hull_points("RShoulderPitchLink")) == 0  # not one the QP checks
 
 
+def test_self_collision_gap_is_clear_at_rest_and_negative_with_the_wrist_through_the_body(wbc):
+    """Halfway along the straight joint line from where eval door 3's back-off left the right arm
+    (forearm rolled over above the shoulder) to rest, the wrist passes through the body."""
+    rest = {"RShoulderPitch": 1.45, "RShoulderYaw": -0.15, "RElbowRoll": 0.6, "RElbowYaw": 0.25,
+            "RWristRoll": 1.57, "RWristYaw": 0.0, "RWristPitch": 0.0, "TrunkYaw": 0.0}
+    start = {"RShoulderPitch": 2.16, "RShoulderYaw": 0.37, "RElbowRoll": 2.05, "RElbowYaw": 1.55,
+             "RWristRoll": 0.0, "RWristYaw": 0.42, "RWristPitch": 0.41, "TrunkYaw": -0.72}
+    mid = {j: (start[j] + rest[j]) / 2 for j in rest}
+    assert wbc.self_collision_gap(rest) > 0.05
+    assert wbc.self_collision_gap(start) > 0.01
+    assert wbc.self_collision_gap(mid) < 0.0
+
+
 def test_osqp_projection_keeps_the_hand_motion():
     rng = np.random.default_rng(0)
     J = rng.normal(size=(6, 8))

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import ast
 import math
+import re
 from dataclasses import replace
 from pathlib import Path
 from types import SimpleNamespace
@@ -154,6 +155,50 @@ def test_a_lever_the_fixed_turn_path_fell_behind_on_turns_at_a_speed_and_the_doo
         assert [p.outcome for p in unlatch] == ["ok"], res.one_line()
         assert res.success and judged["success"], (res.one_line(), judged)
         assert not judged["limit_violations"]
+
+
+def _judged_run(index: int, close: bool = False):
+    """Door ``index`` of ``romeo eval door --seed 0`` (no mesh handles), run by the app and judged."""
+    from romeo_sdk.evaluation.door_eval import _judge_open, _Monitor
+
+    spec = door_for(0, index, [])
+    events: list[tuple[str, str, str]] = []
+    with open_robot("pybullet", world=spec, seed=int(spec.seed)) as robot:
+        monitor = _Monitor(robot)
+        robot.clock.on_tick.append(monitor)
+        res = DoorOpeningApp(robot, on_phase=lambda *e: events.append(e)).run(close=close)
+        judged = _judge_open(robot, monitor)
+        hinge = robot.ground_truth.hinge_angle()
+    return res, judged, hinge, events
+
+
+def test_a_panel_the_turned_camera_barely_sees_does_not_overrule_the_held_hand():
+    """Eval door 73 (0.97 m): by the end of the pull the trunk's turn has the camera on the floor, and
+    the meter read -5.1 deg on 116 points with the door at 25 deg; the pull went on from there, and the
+    retract, back at rest, read 0.5 deg and took the door for pushed shut."""
+    res, judged, hinge, events = _judged_run(73)
+    assert res.success and judged["success"], (res.one_line(), judged)
+    assert abs(res.door_angle_rad - hinge) < math.radians(3.5)
+    assert any("barely seen" in d for _, e, d in events if e == "note"), events
+
+
+def test_a_hand_that_backs_off_short_goes_to_rest_clear_of_the_grip_and_of_the_body():
+    """Eval door 3: the wrist the pull left at the elbow yaw's limit stops every back-off line short,
+    4.8 cm off the grip; the straight joint line to rest from there goes through the body."""
+    res, judged, _hinge, events = _judged_run(3)
+    assert any(p == "retract" and "off the grip" in d for p, e, d in events if e == "note"), events
+    assert res.success and judged["success"], (res.one_line(), judged)
+    assert not judged["self_collisions"] and not judged["limit_violations"], judged
+
+
+def test_a_pull_the_reach_cuts_short_lets_the_lever_back_further_and_reaches_the_target():
+    """Eval door 150 (0.88 m, left hinge): with the lever 10 deg short of rest the arm follows the door
+    only to 19.7 deg; let back to 4 deg short, it follows it past 20."""
+    res, judged, hinge, _events = _judged_run(150)
+    pull = next(p.detail for p in res.phases if p.name == "pull" and p.outcome == "ok")
+    back, turned = (int(x) for x in re.search(r"lever let back (\d+) of (\d+) deg", pull).groups())
+    assert turned - back <= 6, pull  # the first let-back stops 10 deg short of rest
+    assert res.success and judged["success"] and hinge >= 0.35, (res.one_line(), judged)
 
 
 def test_a_left_hinge_door_is_opened_and_closed_by_the_left_hand_the_right_arm_never_moving():

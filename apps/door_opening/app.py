@@ -307,11 +307,15 @@ class DoorOpeningApp:
                     self.arm.stop()
                     raise PhaseError(f"{what}: the way there would enter the open panel; the arm stopped")
         if not drive_to(self.arm, self.clock, q_goal, timeout=timeout, tolerance=0.004, on_tick=guard):
-            st = self.arm.state()
-            err = {n: q_goal[n] - q for n, q in zip(st.names, st.position, strict=True)}
-            worst = max(err, key=lambda n: abs(err[n]))
-            raise PhaseError(f"{what}: the arm did not get there in {timeout:.0f} s "
-                             f"({worst} {math.degrees(err[worst]):+.1f} deg short)")
+            # what counts is the hand: a joint a fraction of a degree short may leave it on its goal
+            # (eval door 12: the wrist roll 0.4 deg short)
+            pe, oe = pose_error(self._loop().sync(), T_goal)
+            if pe > tol[0] or oe > tol[1]:
+                st = self.arm.state()
+                err = {n: q_goal[n] - q for n, q in zip(st.names, st.position, strict=True)}
+                worst = max(err, key=lambda n: abs(err[n]))
+                raise PhaseError(f"{what}: the arm did not get there in {timeout:.0f} s "
+                                 f"({worst} {math.degrees(err[worst]):+.1f} deg short)")
         self._tick()
 
     def _follow(self, goal: Callable[[float], np.ndarray], duration: float, check: Callable[[], None],
@@ -793,6 +797,7 @@ class DoorOpeningApp:
         last_read, best, best_t = -1.0, None, t0
         checks = 0  # times the panel has not confirmed the hand's "there"
         cut = None  # the target, where the arm's reach has cut it short
+        extended = False  # the lever let back further once the pull ended short (see ``extend``)
         angle = self._read_door(meter)
         tugged = not opening
         unturned = not opening
@@ -808,6 +813,22 @@ class DoorOpeningApp:
             # what the held hand says: its turn about the hinge since T_ref (the door closed,
             # once the lever is back; where the swing started, before)
             return d.opening_angle(T_ref[:3, :3], loop.sync()[:3, :3])
+
+        def extends(angle: float) -> bool:
+            # the pull ended short of its target (the one the arm's reach cut short, if it did), the
+            # lever not yet let back to rest but for a few degrees
+            return (opening and unturned and not extended and angle < (cut or target) - 0.01
+                    and self.turned - self.unturned_by > cfg.unturn_final_leave + 0.02)
+
+        def extend(angle: float, goal: float) -> tuple[float, float, np.ndarray]:
+            # the lever let back to rest but for a few degrees leaves the wrist more of the arc (eval
+            # doors 150 and 169 stopped at 19.7 and 19.8 deg with it 10 deg short of rest). Pulled to
+            # the new end of the reach, not on to a stall at its edge: there the held door back-drove
+            # door 86's wrist yaw 6 mrad past its limit
+            self._unturn(angle, leave=cfg.unturn_final_leave)
+            angle = self._read_held(meter, held_now())
+            reach = self._posture_for_arc(goal - angle)
+            return angle, reach, d.swing(-angle, self.hinge_radius) @ loop.sync()
 
         while True:
             now = self.clock.now()
@@ -861,35 +882,30 @@ class DoorOpeningApp:
                 # arm or shut (the stopped hand absorbs its momentum through the grasp)
                 self.clock.sleep(cfg.settle_s)
                 angle = self._read_held(meter, held_now())
-                if cut is not None and angle < cut - 0.01 and \
-                        self.turned - self.unturned_by > cfg.unturn_final_leave + 0.02:
-                    # at the end of the arm's reach, short of the target: the lever, let back to rest
-                    # but for a few degrees, leaves the wrist more of the arc (eval doors 150 and 169
-                    # stopped at 19.7 and 19.8 deg with it 10 deg short of rest)
-                    goal, cut = cut, None
-                    self._unturn(angle, leave=cfg.unturn_final_leave)
-                    angle = self._read_held(meter, held_now())
-                    reach = self._posture_for_arc(goal - angle)
+                if opening and angle < target - cfg.pull_confirm_tol and checks < cfg.pull_confirms:
+                    # the hand said the door was there, the panel says it is not: what the hand's turn
+                    # is measured from was off (eval door 29: the hand said 22.5 deg, the panel 20.0,
+                    # the hinge 20.0). Measure it from the panel from here on, and pull on
+                    checks += 1
                     T_ref = d.swing(-angle, self.hinge_radius) @ loop.sync()
                     best, best_t = None, self.clock.now()
+                    continue
+                if extends(angle):
+                    angle, reach, T_ref = extend(angle, cut or target)
+                    extended, best, best_t, t0 = True, None, self.clock.now(), self.clock.now()
                     if reach > 0.005:
-                        # to the new end of the reach, not further: pulled on until it stalls at the
-                        # edge of its reach, the held door back-drove the wrist yaw 6 mrad past its
-                        # limit (eval door 86)
-                        target = angle + reach
+                        target, checks = angle + min(reach, (cut or target) - angle), 0
                         continue
-                if not (opening and angle < target - cfg.pull_confirm_tol and checks < cfg.pull_confirms):
-                    break
-                # the hand said the door was there, the panel says it is not: what the hand's turn is
-                # measured from was off (eval door 29: the hand said 22.5 deg, the panel 20.0, the
-                # hinge 20.0). Measure it from the panel from here on, and pull on
-                checks += 1
-                T_ref = d.swing(-angle, self.hinge_radius) @ loop.sync()
-                best, best_t = None, self.clock.now()
-                continue
+                break
             if now - best_t > cfg.pull_stall_s or now - t0 > cfg.pull_timeout_s:
                 self.arm.stop()
                 angle = self._read_held(meter, held_now())
+                if extends(angle):
+                    angle, reach, T_ref = extend(angle, cut or target)
+                    extended, best, best_t, t0 = True, None, self.clock.now(), self.clock.now()
+                    if reach > 0.005:
+                        target = angle + min(reach, (cut or target) - angle)
+                        continue
                 if opening and angle >= cfg.open_enough - 0.02:  # as the end of the reach is judged below
                     break
                 if not opening and angle <= 0.03:
@@ -1116,8 +1132,11 @@ class DoorOpeningApp:
         ``meter_trust_inliers`` points, gives way to the hand.
         """
         cfg = self.cfg
-        r = self._reading(meter, held)
-        if abs(r.angle - held) > cfg.meter_doubt:
+        try:
+            r = self._reading(meter, held)
+        except PhaseError as e:  # out of sight: as barely seen
+            r = DoorReading(False, reason=e.reason)
+        if not r.ok or abs(r.angle - held) > cfg.meter_doubt:
             d = self.door
             S = d.swing(held, self.hinge_radius)
             beside = d.axis_point + d.toward_hinge * float(np.mean(meter.config.u_range))
@@ -1126,9 +1145,10 @@ class DoorOpeningApp:
                 r = self._reading(meter, held)
             except PhaseError:
                 pass
-        if abs(r.angle - held) > cfg.meter_doubt and r.inliers < cfg.meter_trust_inliers:
-            self._event(self.phase, "note", f"the panel, barely seen ({r.inliers} points), read "
-                        f"{math.degrees(r.angle):.1f} deg; the held hand's {math.degrees(held):.1f} is taken")
+        if not r.ok or (abs(r.angle - held) > cfg.meter_doubt and r.inliers < cfg.meter_trust_inliers):
+            seen = (f"barely seen ({r.inliers} points), read {math.degrees(r.angle):.1f} deg" if r.ok
+                    else f"out of sight ({r.reason})")
+            self._event(self.phase, "note", f"the panel {seen}; the held hand's {math.degrees(held):.1f} deg is taken")
             self.door_angle = held
             return held
         return r.angle

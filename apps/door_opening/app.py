@@ -814,10 +814,16 @@ class DoorOpeningApp:
             # once the lever is back; where the swing started, before)
             return d.opening_angle(T_ref[:3, :3], loop.sync()[:3, :3])
 
+        def read() -> float:
+            # the held hand is a second sensor only while opening: the close may hold the handle in
+            # another grip than the one its reference was taken with (eval door 37: 46 deg off)
+            return self._read_held(meter, held_now()) if opening else self._read_door(meter, held_now())
+
         def extends(angle: float) -> bool:
-            # the pull ended short of its target (the one the arm's reach cut short, if it did), the
-            # lever not yet let back to rest but for a few degrees
-            return (opening and unturned and not extended and angle < (cut or target) - 0.01
+            # the pull ended short of its target (the one the arm's reach cut short, if it did) and
+            # of open enough, the lever not yet let back to rest but for a few degrees. Not where it
+            # is open enough: pulled on from 22 deg, door 29's wrist yaw went 5 mrad past its limit
+            return (opening and unturned and not extended and angle < min(cut or target, cfg.open_enough) - 0.01
                     and self.turned - self.unturned_by > cfg.unturn_final_leave + 0.02)
 
         def extend(angle: float, goal: float) -> tuple[float, float, np.ndarray]:
@@ -826,7 +832,7 @@ class DoorOpeningApp:
             # the new end of the reach, not on to a stall at its edge: there the held door back-drove
             # door 86's wrist yaw 6 mrad past its limit
             self._unturn(angle, leave=cfg.unturn_final_leave)
-            angle = self._read_held(meter, held_now())
+            angle = read()
             reach = self._posture_for_arc(goal - angle)
             return angle, reach, d.swing(-angle, self.hinge_radius) @ loop.sync()
 
@@ -842,7 +848,7 @@ class DoorOpeningApp:
                 # more, the hinge then 1.52 and 1.12 m away for 0.90): take its angle only where the
                 # hand agrees, and its hinge distance not at all
                 seen = r.ok and r.inliers >= cfg.meter_trust_inliers
-                if r.ok and (seen or abs(r.angle - held) <= cfg.meter_doubt):
+                if r.ok and (seen or not opening or abs(r.angle - held) <= cfg.meter_doubt):
                     self._log_door(r.angle)
                     angle = r.angle
                     if seen and r.hinge_radius is not None and 0.4 < r.hinge_radius < 1.4:
@@ -854,7 +860,7 @@ class DoorOpeningApp:
             if not tugged and held * self.hinge_radius > cfg.tug_distance:
                 tugged = True
                 self.arm.stop()
-                angle = self._read_held(meter, held_now())
+                angle = read()
                 if angle < cfg.tug_min_angle:
                     raise PhaseError(f"the door did not move after a {100 * cfg.tug_distance:.0f} cm tug "
                                       f"(panel at {math.degrees(angle):.1f} deg): {self._latched_why()}",
@@ -863,11 +869,11 @@ class DoorOpeningApp:
                 # well past the latch's re-engage zone: let the lever back to rest for the wrist's sake
                 unturned = True
                 self.arm.stop()
-                angle = self._read_held(meter, held_now())
+                angle = read()
                 self._unturn(angle)
                 # read the door again: a door the unturn let swing back (eval door 27: 4.1 to 0.0 deg)
                 # would otherwise put the arc's start, and what the hand says, off by that much
-                angle = self._read_held(meter, held_now())
+                angle = read()
                 self._bound_body_joints(target + 0.05)  # with the hinge distance the swing has shown
                 reach = self._posture_for_arc(target - angle)
                 T_ref = d.swing(-angle, self.hinge_radius) @ loop.sync()  # the unturned hand, door closed
@@ -881,7 +887,7 @@ class DoorOpeningApp:
                 # hold on until the door is still: a door let go while it swings coasts on, into the
                 # arm or shut (the stopped hand absorbs its momentum through the grasp)
                 self.clock.sleep(cfg.settle_s)
-                angle = self._read_held(meter, held_now())
+                angle = read()
                 if opening and angle < target - cfg.pull_confirm_tol and checks < cfg.pull_confirms:
                     # the hand said the door was there, the panel says it is not: what the hand's turn
                     # is measured from was off (eval door 29: the hand said 22.5 deg, the panel 20.0,
@@ -899,7 +905,7 @@ class DoorOpeningApp:
                 break
             if now - best_t > cfg.pull_stall_s or now - t0 > cfg.pull_timeout_s:
                 self.arm.stop()
-                angle = self._read_held(meter, held_now())
+                angle = read()
                 if extends(angle):
                     angle, reach, T_ref = extend(angle, cut or target)
                     extended, best, best_t, t0 = True, None, self.clock.now(), self.clock.now()
@@ -1395,8 +1401,6 @@ class DoorOpeningApp:
                 # the pre-shaped fingers would sweep the panel: the fist reaches less far
                 self._close_fist(wait=True, off_grip=True)
                 found = self._route(self._arm_q(), rest)
-            if found is None and self._head_level():
-                found = self._route(self._arm_q(), rest)
             if found is not None:
                 route = found
                 break
@@ -1414,6 +1418,8 @@ class DoorOpeningApp:
                 pass
         else:
             found = self._route(self._arm_q(), rest, fingers=False)
+            if found is None and self._head_level():
+                found = self._route(self._arm_q(), rest, fingers=False)
             if found is None:
                 raise PhaseError("no way back to rest that clears the open door; the arm holds here")
             route = found

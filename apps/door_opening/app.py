@@ -1135,7 +1135,9 @@ class DoorOpeningApp:
         42 deg. A reading that disagrees is taken again with the camera aimed
         at the panel. A panel seen well wins (eval door 29: the hand said 22.5
         deg, the panel and the hinge 20.0); one still barely seen, on fewer than
-        ``meter_trust_inliers`` points, gives way to the hand.
+        ``meter_trust_inliers`` points, or not seen at all, gives way to the
+        hand (which holds the door through the grasp, and whose grip is checked
+        every tick).
         """
         cfg = self.cfg
         try:

@@ -1361,20 +1361,19 @@ class DoorOpeningApp:
         # the straight joint-space line is not the QP's, which keeps the arm off the body: check it
         # the same way (eval door 3: from where a short back-off left it, the wrist went through
         # the body on its way to rest)
+        # (after the panel's, which rules out most candidate lines for less)
+        line = [{n: q0[n] + (q1[n] - q0[n]) * k / samples for n in q0} for k in range(1, samples + 1)]
+        for q in line:
+            if np.any(self._panel_gaps(q)[:n_items] < floor):
+                return False
+            if body and np.any(self._panel_gaps(q, body) < floor_body):
+                return False
         loop, head = self._loop(), self._head_q()
-        sc_floor = min(self.cfg.self_collision_gap, loop.wbc.self_collision_gap(q0, head) - 0.002)
         try:
-            for k in range(1, samples + 1):
-                q = {n: q0[n] + (q1[n] - q0[n]) * k / samples for n in q0}
-                if np.any(self._panel_gaps(q)[:n_items] < floor):
-                    return False
-                if body and np.any(self._panel_gaps(q, body) < floor_body):
-                    return False
-                if loop.wbc.self_collision_gap(q, head) < sc_floor:
-                    return False
+            sc_floor = min(self.cfg.self_collision_gap, loop.wbc.self_collision_gap(q0, head) - 0.002)
+            return all(loop.wbc.self_collision_gap(q, head) >= sc_floor for q in line)
         finally:
             loop.sync()
-        return True
 
     def _head_q(self) -> dict[str, float]:
         if self.head is None:

@@ -111,17 +111,31 @@ class PyBulletGroundTruth(GroundTruth):
         """
         hw = self._hw
         c, body = hw.collision_copy()
-        idx = list(hw.joint_index.values())
+        pairs, idx = self._pair_links()
         for i, st in zip(idx, hw.p.getJointStates(hw.robot, idx), strict=True):
             c.resetJointState(body, i, st[0])
-        out = []
-        for a, b in hw.profile.self_collision_pairs():
-            ia, ib = hw.link_index.get(a), hw.link_index.get(b)
-            if ia is None or ib is None:
-                continue
-            if c.getClosestPoints(body, body, 0.0, ia, ib):
-                out.append((a, b))
-        return out
+        return [(a, b) for a, b, ia, ib in pairs if c.getClosestPoints(body, body, 0.0, ia, ib)]
+
+    def _pair_links(self) -> tuple[list[tuple[str, str, int, int]], list[int]]:
+        """The profile's pairs with their link indices, and the joints that place those links.
+
+        Only those joints are copied to the collision copy: copying all 81
+        (most of them fingers) took two thirds of each query's 0.9 ms, run every
+        10 ticks of an eval episode.
+        """
+        cache = self.__dict__.get("_pairs")
+        if cache is None:
+            hw = self._hw
+            pairs = [(a, b, hw.link_index[a], hw.link_index[b]) for a, b in hw.profile.self_collision_pairs()
+                     if a in hw.link_index and b in hw.link_index]
+            joints: set[int] = set()
+            for _, _, *links in pairs:
+                for i in links:
+                    while i >= 0 and i not in joints:  # a link's own joint, then its parents' up to the base
+                        joints.add(i)
+                        i = hw.p.getJointInfo(hw.robot, i)[16]
+            cache = self._pairs = (pairs, sorted(joints))
+        return cache
 
     def grasped(self) -> bool:
         return self._hw.grasp_cid is not None

@@ -139,24 +139,6 @@ def test_opens_a_door_end_to_end_judged_by_ground_truth():
         assert res.sim_time_s < 40
 
 
-def test_a_lever_the_fixed_turn_path_fell_behind_on_turns_at_a_speed_and_the_door_opens():
-    """Door 118 of ``romeo eval door --seed 0`` (0.97 m, the lever 3.4 cm off the door): turned along
-    a path fixed from the perceived axis, the hand fell 25 mm behind it and the wrist yaw went past
-    its limit; turned as a twist about the axis the hand's own motion shows, it opens."""
-    from romeo_sdk.evaluation.door_eval import _judge_open, _Monitor
-
-    spec = door_for(0, 118, [])
-    with open_robot("pybullet", world=spec, seed=int(spec.seed)) as robot:
-        monitor = _Monitor(robot)
-        robot.clock.on_tick.append(monitor)
-        res = DoorOpeningApp(robot).run()
-        judged = _judge_open(robot, monitor)
-        unlatch = [p for p in res.phases if p.name == "unlatch"]
-        assert [p.outcome for p in unlatch] == ["ok"], res.one_line()
-        assert res.success and judged["success"], (res.one_line(), judged)
-        assert not judged["limit_violations"]
-
-
 def _judged_run(index: int, close: bool = False):
     """Door ``index`` of ``romeo eval door --seed 0`` (no mesh handles), run by the app and judged."""
     from romeo_sdk.evaluation.door_eval import _judge_open, _Monitor
@@ -170,6 +152,17 @@ def _judged_run(index: int, close: bool = False):
         judged = _judge_open(robot, monitor)
         hinge = robot.ground_truth.hinge_angle()
     return res, judged, hinge, events
+
+
+def test_a_lever_the_fixed_turn_path_fell_behind_on_turns_at_a_speed_and_the_door_opens():
+    """Door 118 of ``romeo eval door --seed 0`` (0.97 m, the lever 3.4 cm off the door): turned along
+    a path fixed from the perceived axis, the hand fell 25 mm behind it and the wrist yaw went past
+    its limit; turned as a twist about the axis the hand's own motion shows, it opens."""
+    res, judged, _hinge, _events = _judged_run(118)
+    unlatch = [p for p in res.phases if p.name == "unlatch"]
+    assert [p.outcome for p in unlatch] == ["ok"], res.one_line()
+    assert res.success and judged["success"], (res.one_line(), judged)
+    assert not judged["limit_violations"]
 
 
 def test_a_panel_the_turned_camera_barely_sees_does_not_overrule_the_held_hand():
@@ -303,18 +296,11 @@ def test_the_held_lever_goes_back_no_further_than_the_wrist_keeps_within_its_lim
     # door 63 of ``romeo eval door --seed 0``: the turned-over right hand; letting the lever back to
     # rest, the QP asked the wrist roll for -1 rad/s while the door and lever, through the grasp,
     # drove it up past its limit (3.676 rad of 3.665), and the judge failed the episode
-    from romeo_sdk.evaluation.door_eval import _judge_open, _Monitor
-
-    spec = door_for(0, 63, [])
-    with open_robot("pybullet", world=spec, seed=int(spec.seed)) as robot:
-        monitor = _Monitor(robot)
-        robot.clock.on_tick.append(monitor)
-        res = DoorOpeningApp(robot).run()
-        judged = _judge_open(robot, monitor)
-        pull = next(p.detail for p in res.phases if p.name == "pull" and p.outcome == "ok")
-        assert not monitor.violations, monitor.violations[:3]
-        assert res.success and judged["success"], (res.one_line(), judged)
-        assert "lever let back" in pull, pull
+    res, judged, _hinge, _events = _judged_run(63)
+    pull = next(p.detail for p in res.phases if p.name == "pull" and p.outcome == "ok")
+    assert not judged["limit_violations"], judged["limit_violations"][:3]
+    assert res.success and judged["success"], (res.one_line(), judged)
+    assert "lever let back" in pull, pull
 
 
 class _Arm:

@@ -5,6 +5,10 @@ the app runs unchanged on the ``replay`` backend, which feeds it the recorded
 sensors and holds its commands, phase events and estimates to the recorded
 ones. ``--set NAME=VALUE`` changes a parameter of the re-run (e.g.
 ``perception.plane_threshold=0.02``) to see what that parameter does to it.
+``--repeat N`` re-runs it N times: a check is only worth trusting if every
+re-run agrees with the recording and with the others, so a source of
+non-repeatability shows as disagreeing re-runs rather than as a check that
+fails now and then.
 """
 
 from __future__ import annotations
@@ -13,9 +17,12 @@ import argparse
 import json
 import sys
 import time
+from dataclasses import dataclass
 from importlib import import_module
+from typing import Any
 
 from romeo_sdk.errors import RomeoError
+from romeo_sdk.recording.compare import ReplayReport
 
 # app name in a recording -> "module:function(app_meta, overrides)", which checks the configuration
 # and returns the function that runs the episode on a robot
@@ -31,6 +38,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--tolerance", type=float, default=0.0,
                    help="value tolerance (default: bit-exact for simulator recordings, 1e-3 otherwise)")
     p.add_argument("--speed", type=float, default=0.0, help="pace at this many times real time (default: flat out)")
+    p.add_argument("--repeat", type=int, default=1, metavar="N",
+                   help="re-run N times; with --check, exit 0 only if every re-run agrees with the recording "
+                        "and all agree with each other")
     p.add_argument("--json", help="write the re-run's result and the comparison here")
 
 
@@ -50,8 +60,9 @@ def parse_overrides(items: list[str]) -> dict:
 def run(args: argparse.Namespace) -> int:
     from romeo_sdk.figures import write_figures
     from romeo_sdk.recording.inspect import summarize
-    from romeo_sdk.registry import open_robot
 
+    if args.repeat < 1:
+        raise RomeoError(f"--repeat takes a number of re-runs, 1 or more, not {args.repeat}")
     overrides = parse_overrides(args.set)
     summary = summarize(args.file)
     app_meta = summary.metadata.get("romeo.app")
@@ -65,6 +76,59 @@ def run(args: argparse.Namespace) -> int:
     robot_name = summary.metadata.get("romeo", {}).get("robot", "romeo")
     query = "&".join(f"{k}={v}" for k, v in (("speed", args.speed), ("tolerance", args.tolerance)) if v)
     uri = f"replay:{args.file}" + (f"?{query}" if query else "")
+    runs = []
+    for i in range(args.repeat):
+        runs.append(_rerun_once(uri, robot_name, rerun, summary.start_s or 0.0))
+        if args.repeat > 1:
+            r = runs[-1]
+            print(f"re-run {i + 1}/{args.repeat}: {'SAME' if r.report.ok else 'DEPARTS'} "
+                  f"(digest {r.report.digest[:12]}, {r.wall_s:.1f} s)", file=sys.stderr)
+    first = runs[0]
+    if first.result is not None:
+        print(first.result.one_line())
+    print(first.report.render())
+    departing = next((r for r in runs[1:] if not r.report.ok), None)
+    if departing is not None and first.report.ok:
+        print(departing.report.render())
+    speed = first.replayed_s / first.wall_s if first.wall_s > 0 else float("inf")
+    print(f"replayed {first.replayed_s:.1f} s of recording in {first.wall_s:.1f} s wall: {speed:.1f}x real time")
+    agree = len({r.fingerprint for r in runs}) == 1
+    all_same = all(r.report.ok for r in runs)
+    if args.repeat > 1:
+        print(_repeat_summary(runs, agree, all_same))
+    if args.json:
+        data = {"file": args.file, "overrides": overrides,
+                "result": first.result.to_dict() if first.result is not None else None,
+                "check": first.report.to_dict(), "wall_s": first.wall_s, "replayed_s": first.replayed_s,
+                "replay_speed_x": speed}
+        if args.repeat > 1:
+            data.update(repeat=args.repeat, all_same=all_same, agree=agree,
+                        reruns=[{"ok": r.report.ok, "digest": r.report.digest, "wall_s": r.wall_s,
+                                 "first_departure": next((s.first_departure for s in r.report.streams
+                                                          if s.first_departure), "")} for r in runs])
+        write_figures(args.json, data)
+    if args.check:
+        return 0 if all_same and agree else 1
+    return 0 if first.result is not None and first.result.success and agree else 1
+
+
+@dataclass
+class _Rerun:
+    result: Any  # the app's result, or None where the re-run stopped (ran past the recording)
+    report: ReplayReport
+    replayed_s: float
+    wall_s: float
+
+    @property
+    def fingerprint(self) -> tuple[str, str]:
+        """What two re-runs must share to count as the same: every output, and the app's verdict."""
+        res = json.dumps(_without_wall(self.result.to_dict()), sort_keys=True) if self.result is not None else ""
+        return self.report.digest, res
+
+
+def _rerun_once(uri: str, robot_name: str, rerun, start_s: float) -> _Rerun:
+    from romeo_sdk.registry import open_robot
+
     w0 = time.perf_counter()
     with open_robot(uri, profile=robot_name) as robot:
         try:
@@ -73,18 +137,29 @@ def run(args: argparse.Namespace) -> int:
             print(f"the re-run stopped: {e}", file=sys.stderr)
             result = None
         report = robot.hardware.replay_report()
-        replayed_s = robot.clock.now() - (summary.start_s or 0.0)
-    wall = time.perf_counter() - w0
-    if result is not None:
-        print(result.one_line())
-    print(report.render())
-    speed = replayed_s / wall if wall > 0 else float("inf")
-    print(f"replayed {replayed_s:.1f} s of recording in {wall:.1f} s wall: {speed:.1f}x real time")
-    if args.json:
-        write_figures(args.json, {"file": args.file, "overrides": overrides,
-                                  "result": result.to_dict() if result is not None else None,
-                                  "check": report.to_dict(), "wall_s": wall, "replayed_s": replayed_s,
-                                  "replay_speed_x": speed})
-    if args.check:
-        return 0 if report.ok else 1
-    return 0 if result is not None and result.success else 1
+        replayed_s = robot.clock.now() - start_s
+    return _Rerun(result, report, replayed_s, time.perf_counter() - w0)
+
+
+def _without_wall(x):
+    """A result without its wall times, which no two runs share."""
+    if isinstance(x, dict):
+        return {k: _without_wall(v) for k, v in x.items() if k != "wall_time_s"}
+    if isinstance(x, list):
+        return [_without_wall(v) for v in x]
+    return x
+
+
+def _repeat_summary(runs: list[_Rerun], agree: bool, all_same: bool) -> str:
+    n = len(runs)
+    same = sum(r.report.ok for r in runs)
+    line = f"{n} re-runs: {same} of {n} SAME as the recording; "
+    if agree:
+        return line + f"all {n} agree with each other, bit for bit (digest {runs[0].report.digest[:12]})"
+    groups: dict[tuple[str, str], list[int]] = {}
+    for i, r in enumerate(runs, 1):
+        groups.setdefault(r.fingerprint, []).append(i)
+    parts = "; ".join(f"runs {', '.join(map(str, g))}" for g in groups.values())
+    return line + (f"they DISAGREE with each other: {len(groups)} different outcomes ({parts}). Something on the "
+                   "path from frame to command is not repeatable (a thread pool, an unseeded generator, a branch "
+                   "on wall time); run again with the JSON to see where each departs")

@@ -2,7 +2,8 @@
 
 Faithful to what was published (``../shared/NOTES.md`` section 1), parameters
 included: a 5 mm voxel grid over the whole cloud; the largest RANSAC plane
-(1 cm, refined, no axis constraint, 100 inliers at least) taken as the door,
+(1 cm, refined, no axis constraint, 100 inliers at least; PCL's in 2017, our
+seeded ``ransac_plane`` here) taken as the door,
 its normal toward the camera; a slab of raw points 7.5 +- 2 cm in front of it
 (50 at least); an orthogonal-regression line through the slab, its sign from a
 configured "handle on the right" flag; x = line, z = normal, y = z x x; the
@@ -36,7 +37,7 @@ import numpy as np
 from romeo_sdk.interfaces.camera import RGBDFrame
 from romeo_sdk.perception.depth import check_frame, ray_grid
 from romeo_sdk.perception.estimate import DoorPlane, HandleEstimate, Status, Track
-from romeo_sdk.perception.plane import fit_plane
+from romeo_sdk.perception.plane import fit_plane, ransac_plane
 
 
 @dataclass
@@ -88,15 +89,17 @@ class SeedLocalizer:
         pts = cloud[valid].astype(np.float64)
         if len(pts) < cfg.min_plane_inliers:
             return done(status=Status.NO_DOOR, reason="no plane (empty cloud)")
-        pc = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(pts)).voxel_down_sample(cfg.voxel)
-        o3d.utility.random.seed(cfg.seed)
-        if len(pc.points) < 3:
+        cloud_o3d = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(pts))
+        voxels = np.asarray(cloud_o3d.voxel_down_sample(cfg.voxel).points)
+        found = ransac_plane(voxels, cfg.plane_threshold, cfg.plane_iterations, np.random.default_rng(cfg.seed))
+        if found is None:
             return done(status=Status.NO_DOOR, reason="no plane (too few points)")
-        _, inliers = pc.segment_plane(cfg.plane_threshold, 3, cfg.plane_iterations)
-        if len(inliers) < cfg.min_plane_inliers:
-            return done(status=Status.NO_DOOR, reason=f"no plane ({len(inliers)} inliers < {cfg.min_plane_inliers})")
-        n, d, rms = fit_plane(np.asarray(pc.points)[np.asarray(inliers)])  # refined, toward the camera
-        plane = DoorPlane(n, d, len(inliers), rms)
+        inliers = found[2]
+        count = int(np.count_nonzero(inliers))
+        if count < cfg.min_plane_inliers:
+            return done(status=Status.NO_DOOR, reason=f"no plane ({count} inliers < {cfg.min_plane_inliers})")
+        n, d, rms = fit_plane(voxels[inliers])  # refined, toward the camera
+        plane = DoorPlane(n, d, count, rms)
         base["door_plane"] = plane
         # slab of raw points, inside the blob tracker's search region
         h = cloud @ n.astype(np.float32) + np.float32(d)

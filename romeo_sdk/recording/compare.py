@@ -12,6 +12,7 @@ instants cannot recur.
 
 from __future__ import annotations
 
+import hashlib
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -54,6 +55,7 @@ class ReplayReport:
     streams: list[StreamCheck] = field(default_factory=list)
     ended_at_s: float | None = None  # the re-run asked for data past the recording's end
     note: str = ""  # what the recording itself lacked (cut short, drops)
+    digest: str = ""  # of everything the re-run produced, stamps included: equal digests, equal re-runs
 
     @property
     def ok(self) -> bool:
@@ -61,7 +63,7 @@ class ReplayReport:
 
     def to_dict(self) -> dict:
         return {"recording": self.recording, "ok": self.ok, "exact": self.exact, "tolerance": self.tolerance,
-                "ended_at_s": self.ended_at_s, "note": self.note,
+                "ended_at_s": self.ended_at_s, "note": self.note, "digest": self.digest,
                 "streams": [{"name": s.name, "recorded": s.recorded, "compared": s.compared,
                              "departures": s.departures, "missing": s.missing, "max_diff": s.max_diff,
                              "first_departure": s.first_departure} for s in self.streams]}
@@ -105,6 +107,17 @@ class Expectation:
             for key, items in sorted(table.items()):
                 self.checks[f"{kind}/{key}"] = StreamCheck(f"{kind}/{key}", len(items))
         self.ended_at_s: float | None = None
+        # what the re-run produced, hashed bit for bit as it comes: two re-runs of one recording
+        # are compared with each other by this, whether or not they match the recording
+        self._digest = hashlib.sha256()
+
+    def _hash(self, stream: str, stamp: float, *parts) -> None:
+        h = self._digest
+        h.update(stream.encode())
+        h.update(np.float64(stamp).tobytes())
+        for part in parts:
+            h.update(b"\0")
+            h.update(part.encode() if isinstance(part, str) else np.ascontiguousarray(part, np.float64).tobytes())
 
     # --------------------------------------------------------------- streams
     def _next(self, name: str, table: dict, key: str) -> tuple[StreamCheck, tuple | None]:
@@ -126,6 +139,7 @@ class Expectation:
         check, rec = self._next(f"commands/{part}", self._commands, part)
         i = check.compared - 1
         vals = np.asarray(values, float)
+        self._hash(check.name, now, "\0".join(names), vals)
         if rec is None:
             check.depart(f"#{i} at {now:.4f} s: the recording has no command #{i} on {part}")
             return
@@ -146,6 +160,7 @@ class Expectation:
     def log_event(self, text: str, stamp: float, level: str = "INFO", name: str = "romeo") -> None:
         check, rec = self._next(f"events/{name}", self._events, name)
         i = check.compared - 1
+        self._hash(check.name, stamp, level, text)
         if rec is None:
             check.depart(f"#{i} at {stamp:.4f} s: '{text}', which the recording does not have")
         elif rec[2] != text or rec[1] != level:
@@ -156,6 +171,7 @@ class Expectation:
     def log_transform(self, parent: str, child: str, T: np.ndarray, stamp: float) -> None:
         check, rec = self._next(f"transforms/{child}", self._transforms, child)
         i = check.compared - 1
+        self._hash(check.name, stamp, parent, np.asarray(T, float))
         if rec is None:
             check.depart(f"#{i} at {stamp:.4f} s: a {child} the recording does not have")
             return
@@ -178,4 +194,4 @@ class Expectation:
     # ----------------------------------------------------------------- report
     def report(self, note: str = "") -> ReplayReport:
         return ReplayReport(self.rec.path, self.exact, self.tolerance, list(self.checks.values()),
-                            self.ended_at_s, note)
+                            self.ended_at_s, note, self._digest.hexdigest())

@@ -62,6 +62,42 @@ def test_the_app_re_runs_bit_for_bit_on_its_recording(episode, tmp_path):
     assert data["replayed_s"] == pytest.approx(live.sim_time_s, abs=0.05)
 
 
+def test_ten_re_runs_of_one_recording_all_agree_with_it_and_with_each_other(episode, tmp_path):
+    path, _ = episode
+    out = tmp_path / "repeat.json"
+    assert main(["replay", str(path), "--check", "--repeat", "10", "--json", str(out)]) == 0
+    data = json.loads(out.read_text())
+    assert data["repeat"] == 10 and data["all_same"] and data["agree"]
+    assert len(data["reruns"]) == 10 and all(r["ok"] and not r["first_departure"] for r in data["reruns"])
+    assert len({r["digest"] for r in data["reruns"]}) == 1 and len(data["reruns"][0]["digest"]) == 64
+
+
+def test_repeat_tells_re_runs_that_disagree_with_each_other(episode, tmp_path, monkeypatch, capsys):
+    """A library that does not repeat (here: the plane fit jittered by an unseeded generator)."""
+    from romeo_sdk.perception import plane
+
+    path, _ = episode
+    fit, jitter = plane.fit_plane, np.random.default_rng()
+
+    def unrepeatable(points):
+        n, d, rms = fit(points)
+        n = n + jitter.normal(0.0, 1e-9, 3)
+        return n / np.linalg.norm(n), d, rms
+
+    monkeypatch.setattr(plane, "fit_plane", unrepeatable)
+    out = tmp_path / "repeat.json"
+    assert main(["replay", str(path), "--check", "--repeat", "3", "--json", str(out)]) == 1
+    data = json.loads(out.read_text())
+    assert not data["agree"] and not data["all_same"]
+    assert len({r["digest"] for r in data["reruns"]}) == 3
+    assert "DISAGREE with each other: 3 different outcomes" in capsys.readouterr().out
+
+
+def test_repeat_must_be_a_positive_count(episode, capsys):
+    assert main(["replay", str(episode[0]), "--repeat", "0"]) == 2
+    assert "--repeat" in capsys.readouterr().err
+
+
 def test_check_fails_when_a_perception_parameter_changes(episode, tmp_path, capsys):
     path, _ = episode
     out = tmp_path / "check.json"

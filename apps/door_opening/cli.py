@@ -99,6 +99,11 @@ def run(args: argparse.Namespace) -> int:
         result = app.run(close=args.close)
         bar.close()
         report = robot.hardware.replay_report() if hasattr(robot.hardware, "replay_report") else None
+        truth = None
+        if robot.ground_truth is not None:  # the simulator's word, for the report only: the app never saw it
+            gt = robot.ground_truth
+            truth = {"hinge_rad": gt.hinge_angle(), "latched": gt.latched(), "handle_rad": gt.handle_angle(),
+                     "grasped": gt.grasped()}
         if args.overview and robot.ground_truth is not None:
             from romeo_sdk.imaging import write_png
 
@@ -110,6 +115,8 @@ def run(args: argparse.Namespace) -> int:
         data = result.to_dict()
         if spec is not None:
             data["door"] = spec.to_dict()
+        if truth is not None:
+            data["ground_truth"] = truth
         write_figures(args.json, data)
     if args.record:
         print(f"wrote {args.record} (romeo inspect {args.record})")

@@ -194,6 +194,14 @@ def build_parser() -> argparse.ArgumentParser:
     br.add_argument("--json", help="write the figures here")
     br.set_defaults(fn=cmd_bench_record)
 
+    bpl = bsub.add_parser("plane", help="the door plane's RANSAC against open3d's: time, accuracy, repeatability")
+    bpl.add_argument("--views", type=int, default=20, help="door views (each a random door in PyBullet)")
+    bpl.add_argument("--repeats", type=int, default=10, help="searches per view and method, interleaved")
+    bpl.add_argument("--busy", type=int, default=2, help="threads keeping the machine busy meanwhile")
+    bpl.add_argument("--seed", type=int, default=0)
+    bpl.add_argument("--json", help="write the figures here")
+    bpl.set_defaults(fn=cmd_bench_plane)
+
     ip = sub.add_parser("inspect", help="summary of an MCAP recording (channels, counts, metadata, drops)")
     ip.add_argument("file")
     ip.add_argument("--json", help="also write the summary here")
@@ -204,6 +212,12 @@ def build_parser() -> argparse.ArgumentParser:
 
     replay_arguments(rp)
     rp.set_defaults(fn=cmd_replay)
+
+    fp = sub.add_parser("diff", help="are two runs the same, bit for bit? two recordings, or two result JSONs")
+    from romeo_sdk.cli.diff import add_arguments as diff_arguments
+
+    diff_arguments(fp)
+    fp.set_defaults(fn=cmd_diff)
 
     ep = sub.add_parser("eval", help="evaluations against simulator ground truth (print a table, write JSON + PNG)")
     esub = ep.add_subparsers(dest="eval", required=True)
@@ -259,10 +273,22 @@ def cmd_replay(args: argparse.Namespace) -> int:
     return run(args)
 
 
+def cmd_diff(args: argparse.Namespace) -> int:
+    from romeo_sdk.cli.diff import run
+
+    return run(args)
+
+
 def cmd_bench_record(args: argparse.Namespace) -> int:
     from romeo_sdk.bench_record import run_bench_record
 
     return run_bench_record(args)
+
+
+def cmd_bench_plane(args: argparse.Namespace) -> int:
+    from romeo_sdk.bench_plane import run_bench_plane
+
+    return run_bench_plane(args)
 
 
 def cmd_bench_control(args: argparse.Namespace) -> int:

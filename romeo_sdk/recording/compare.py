@@ -56,6 +56,7 @@ class ReplayReport:
     ended_at_s: float | None = None  # the re-run asked for data past the recording's end
     note: str = ""  # what the recording itself lacked (cut short, drops)
     digest: str = ""  # of everything the re-run produced, stamps included: equal digests, equal re-runs
+    title: str = "replay check"
 
     @property
     def ok(self) -> bool:
@@ -70,7 +71,7 @@ class ReplayReport:
 
     def render(self) -> str:
         how = "bit for bit, stamps included" if self.exact else f"within {self.tolerance:g}, stamps not compared"
-        lines = [f"replay check of {self.recording} ({how}): {'SAME' if self.ok else 'DEPARTS'}"]
+        lines = [f"{self.title} of {self.recording} ({how}): {'SAME' if self.ok else 'DEPARTS'}"]
         if self.note:
             lines.append(f"  recording: {self.note}")
         w = max((len(s.name) for s in self.streams), default=8)
@@ -169,14 +170,18 @@ class Expectation:
             self._when(check, rec[0], stamp, f"'{text}'")
 
     def log_transform(self, parent: str, child: str, T: np.ndarray, stamp: float) -> None:
+        q = R_to_quat(np.asarray(T, float)[:3, :3])
+        self.pose(parent, child, np.array([T[0, 3], T[1, 3], T[2, 3], q[0], q[1], q[2], q[3]], float), stamp)
+
+    def pose(self, parent: str, child: str, pose: np.ndarray, stamp: float) -> None:
+        """A transform as the recording stores it: position and quaternion (x, y, z, qx, qy, qz, qw)."""
         check, rec = self._next(f"transforms/{child}", self._transforms, child)
         i = check.compared - 1
-        self._hash(check.name, stamp, parent, np.asarray(T, float))
+        mine = np.asarray(pose, float)
+        self._hash(check.name, stamp, parent, mine)
         if rec is None:
             check.depart(f"#{i} at {stamp:.4f} s: a {child} the recording does not have")
             return
-        q = R_to_quat(np.asarray(T, float)[:3, :3])
-        mine = np.array([T[0, 3], T[1, 3], T[2, 3], q[0], q[1], q[2], q[3]], float)
         d = float(np.max(np.abs(mine - np.asarray(rec[1], float))))
         check.max_diff = max(check.max_diff, d)
         if d != 0.0 if self.exact else d > self.tolerance:

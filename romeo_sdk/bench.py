@@ -19,7 +19,7 @@ import time
 import numpy as np
 from tqdm import tqdm
 
-from romeo_sdk.figures import write_figures
+from romeo_sdk.figures import print_figures, write_figures
 
 
 def _rates(robot, resolution: str, frames: int) -> float:
@@ -94,9 +94,7 @@ def run_bench(args: argparse.Namespace) -> int:
             out["render_ms_empty_qvga"] = hw.render_empty_ms("qvga")
     out["physics_hz"] = 1.0 / robot.hardware.dt if hasattr(robot.hardware, "dt") else float("nan")
     out["backend"] = args.backend
-    width = max(len(k) for k in out)
-    for k, v in out.items():
-        print(f"{k:<{width}}  {v:.3f}" if isinstance(v, float) else f"{k:<{width}}  {v}")
+    print_figures(out)
     if args.json:
         write_figures(args.json, out, indent=2)
     return 0

@@ -26,11 +26,12 @@ import statistics
 import sys
 import threading
 import time
+from dataclasses import dataclass
 
 import numpy as np
 from tqdm import tqdm
 
-from romeo_sdk.figures import write_figures
+from romeo_sdk.figures import print_figures, write_figures
 
 
 def _open3d_planes(points: np.ndarray, threshold: float, iterations: int, seed: int):
@@ -59,33 +60,44 @@ def _open3d_planes(points: np.ndarray, threshold: float, iterations: int, seed: 
         rest = rest[keep]
 
 
-def _views(n: int, seed: int) -> list[tuple[np.ndarray, np.ndarray, np.ndarray, float]]:
-    """(points as the localizer samples them, up in the camera frame, true normal, true d) per door."""
+@dataclass
+class DoorView:
+    """A door as the localizer first sees it, and the simulator's answer (camera frame)."""
+
+    points: np.ndarray  # sampled as the localizer samples them
+    up: np.ndarray  # base z
+    normal: np.ndarray  # the door's true normal, toward the robot
+    d: float  # normal . p + d = 0 on the door face
+
+
+def look_view(spec, seed: int = 0, head_offset: float = 0.0) -> DoorView:
+    """The camera's view of ``spec`` from its look posture in PyBullet, each head joint off by ``head_offset``."""
     from romeo_sdk.geometry import inv_T
     from romeo_sdk.perception.localizer import LocalizerConfig
     from romeo_sdk.perception.plane import sample_points
     from romeo_sdk.registry import open_robot
+
+    with open_robot("pybullet", world=spec, seed=seed) as robot:
+        prof, head = robot.profile, robot.head
+        look = prof.posture(prof.arm_on(spec.robot.shoulder).posture_name("look_door"), head.joint_names)
+        head.set_targets({k: v + head_offset for k, v in look.items()}, speed=0.5)
+        robot.clock.sleep(1.0)
+        frame = robot.camera.read()
+        T_cam_handle = inv_T(frame.T_base_camera) @ robot.ground_truth.T_base_handle()
+    k = frame.intrinsics
+    stride = max(1, round(math.sqrt(k.width * k.height / LocalizerConfig().plane_points)))
+    normal = T_cam_handle[:3, 2]
+    return DoorView(sample_points(frame.depth, k, stride), frame.T_base_camera[2, :3], normal,
+                    -float(normal @ T_cam_handle[:3, 3]))
+
+
+def _views(n: int, seed: int) -> list[DoorView]:
     from romeo_sdk.world.door_spec import DoorSpec
     from romeo_sdk.world.stance import stand_clear
 
     rng = np.random.default_rng(seed)
-    out = []
-    for i in tqdm(range(n), desc="rendering door views", unit="view", file=sys.stderr):
-        spec = stand_clear(DoorSpec.random(seed * 1000 + i))
-        with open_robot("pybullet", world=spec, seed=i) as robot:
-            prof, head = robot.profile, robot.head
-            look = prof.posture(prof.arm_on(spec.robot.shoulder).posture_name("look_door"), head.joint_names)
-            look = {k: v + float(rng.uniform(-0.12, 0.12)) for k, v in look.items()}
-            head.set_targets(look, speed=0.5)
-            robot.clock.sleep(1.0)
-            frame = robot.camera.read()
-            T_cam_handle = inv_T(frame.T_base_camera) @ robot.ground_truth.T_base_handle()
-        k = frame.intrinsics
-        stride = max(1, round(math.sqrt(k.width * k.height / LocalizerConfig().plane_points)))
-        normal = T_cam_handle[:3, 2]
-        out.append((sample_points(frame.depth, k, stride), frame.T_base_camera[2, :3], normal,
-                    -float(normal @ T_cam_handle[:3, 3])))
-    return out
+    return [look_view(stand_clear(DoorSpec.random(seed * 1000 + i)), i, float(rng.uniform(-0.12, 0.12)))
+            for i in tqdm(range(n), desc="rendering door views", unit="view", file=sys.stderr)]
 
 
 def _door(search, pts, up, cfg):
@@ -131,7 +143,8 @@ def run_bench_plane(args: argparse.Namespace) -> int:
     for b in busy:
         b.start()
     try:
-        for pts, up, n_true, d_true in tqdm(views, desc="plane searches", unit="view", file=sys.stderr):
+        for view in tqdm(views, desc="plane searches", unit="view", file=sys.stderr):
+            pts, up, n_true, d_true = view.points, view.up, view.normal, view.d
             answers: dict[str, set] = {m: set() for m in methods}
             for _ in range(args.repeats):
                 for m, search in methods.items():  # interleaved: both see the same moment of the machine
@@ -159,9 +172,7 @@ def run_bench_plane(args: argparse.Namespace) -> int:
         out[f"{m}_views_not_repeatable"] = sum(c > 1 for c in distinct[m])
         out[f"{m}_distinct_answers_max"] = max(distinct[m])
     out["time_ratio"] = out["numpy_ms_median"] / out["open3d_ms_median"]
-    width = max(len(k) for k in out)
-    for k, v in out.items():
-        print(f"{k:<{width}}  {v:.4g}" if isinstance(v, float) else f"{k:<{width}}  {v}")
+    print_figures(out)
     if args.json:
         write_figures(args.json, out, indent=2)
     return 0

@@ -25,3 +25,10 @@ def write_figures(path: str | Path, figures: dict, indent: int = 1) -> Path:
     p.write_text(json.dumps(figures, indent=indent, default=_plain) + "\n")
     print(f"wrote {p}")
     return p
+
+
+def print_figures(figures: dict) -> None:
+    """One aligned line per figure, floats to a few significant digits: what a benchmark prints."""
+    width = max((len(k) for k in figures), default=0)
+    for k, v in figures.items():
+        print(f"{k:<{width}}  {v:.4g}" if isinstance(v, float) else f"{k:<{width}}  {v}")

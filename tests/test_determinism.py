@@ -13,7 +13,7 @@ import pytest
 
 from romeo_sdk import open_robot
 from romeo_sdk.cli.main import main
-from romeo_sdk.evaluation.result_diff import diff_results
+from romeo_sdk.evaluation.result_diff import diff_results, strip_timings
 from romeo_sdk.recording.diff import diff_recordings
 
 # a bounded busy loop: the machine is loaded for at most this long, whatever happens to the test
@@ -24,14 +24,6 @@ def _romeo(*args: str) -> subprocess.Popen:
     env = {**os.environ, "PYTHONHASHSEED": "random"}  # set iteration order must not matter either
     return subprocess.Popen([sys.executable, "-m", "romeo_sdk.cli.main", *args], env=env,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-
-
-def _without_wall(x):
-    if isinstance(x, dict):
-        return {k: _without_wall(v) for k, v in x.items() if k != "wall_time_s"}
-    if isinstance(x, list):
-        return [_without_wall(v) for v in x]
-    return x
 
 
 def test_a_seeded_door_run_repeats_bit_for_bit_in_another_process_beside_a_busy_one(tmp_path):
@@ -50,7 +42,7 @@ def test_a_seeded_door_run_repeats_bit_for_bit_in_another_process_beside_a_busy_
     a, b = (json.loads((tmp_path / f"{n}.json").read_text()) for n in "ab")
     assert a["success"] and len(a["phases"]) >= 8 and a["ground_truth"]["hinge_rad"] > 0.3
     # the episode JSON: phase times, outcome, perceived and true door angle, every float to the bit
-    assert _without_wall(a) == _without_wall(b)
+    assert strip_timings(a) == strip_timings(b)
     # and the recordings: every command, phase event and estimate, every joint sample and camera frame
     report = diff_recordings(tmp_path / "a.mcap", tmp_path / "b.mcap")
     assert report.ok and report.exact, report.render()

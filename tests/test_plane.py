@@ -40,26 +40,13 @@ def _busy(stop: threading.Event) -> None:
 
 @pytest.fixture(scope="module")
 def door_view():
-    """The first view of door 5 from its look posture in PyBullet, sampled as the localizer samples it,
-    and the door's true plane in the camera frame: (points, normal, d)."""
-    from romeo_sdk import open_robot
-    from romeo_sdk.geometry import inv_T
-    from romeo_sdk.perception.localizer import LocalizerConfig
+    """The first view of door 5 from its look posture in PyBullet, with the simulator's door plane."""
+    from romeo_sdk.bench_plane import look_view
     from romeo_sdk.world.door_spec import DoorSpec
     from romeo_sdk.world.stance import stand_clear
 
-    spec = stand_clear(DoorSpec.random(5))
-    with open_robot("pybullet", world=spec, seed=5) as robot:
-        prof, head = robot.profile, robot.head
-        look = prof.posture(prof.arm_on(spec.robot.shoulder).posture_name("look_door"), head.joint_names)
-        head.set_targets(look, speed=0.5)
-        robot.clock.sleep(1.0)
-        frame = robot.camera.read()
-        T_cam_handle = inv_T(frame.T_base_camera) @ robot.ground_truth.T_base_handle()
-    k = frame.intrinsics
-    stride = max(1, round(math.sqrt(k.width * k.height / LocalizerConfig().plane_points)))
-    n = T_cam_handle[:3, 2]
-    return plane.sample_points(frame.depth, k, stride), n, -float(n @ T_cam_handle[:3, 3])
+    view = look_view(stand_clear(DoorSpec.random(5)), seed=5)
+    return view.points, view.normal, view.d
 
 
 def test_fifty_calls_on_a_door_view_with_one_seed_give_one_answer_beside_busy_threads(door_view):

@@ -122,7 +122,9 @@ class _Rerun:
     @property
     def fingerprint(self) -> tuple[str, str]:
         """What two re-runs must share to count as the same: every output, and the app's verdict."""
-        res = json.dumps(_without_wall(self.result.to_dict()), sort_keys=True) if self.result is not None else ""
+        from romeo_sdk.evaluation.result_diff import strip_timings
+
+        res = json.dumps(strip_timings(self.result.to_dict()), sort_keys=True) if self.result is not None else ""
         return self.report.digest, res
 
 
@@ -139,15 +141,6 @@ def _rerun_once(uri: str, robot_name: str, rerun, start_s: float) -> _Rerun:
         report = robot.hardware.replay_report()
         replayed_s = robot.clock.now() - start_s
     return _Rerun(result, report, replayed_s, time.perf_counter() - w0)
-
-
-def _without_wall(x):
-    """A result without its wall times, which no two runs share."""
-    if isinstance(x, dict):
-        return {k: _without_wall(v) for k, v in x.items() if k != "wall_time_s"}
-    if isinstance(x, list):
-        return [_without_wall(v) for v in x]
-    return x
 
 
 def _repeat_summary(runs: list[_Rerun], agree: bool, all_same: bool) -> str:

@@ -24,6 +24,15 @@ def is_timing(key: str) -> bool:
     return any(t in key for t in TIMING_KEYS)
 
 
+def strip_timings(x: Any) -> Any:
+    """``x`` without its wall-clock timings: what two runs of one seed must share to the bit."""
+    if isinstance(x, dict):
+        return {k: strip_timings(v) for k, v in x.items() if not is_timing(str(k))}
+    if isinstance(x, list):
+        return [strip_timings(v) for v in x]
+    return x
+
+
 def load_result(path: str | Path) -> dict:
     p = Path(path)
     try:

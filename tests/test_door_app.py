@@ -165,14 +165,27 @@ def test_a_lever_the_fixed_turn_path_fell_behind_on_turns_at_a_speed_and_the_doo
     assert not judged["limit_violations"]
 
 
-def test_a_panel_the_turned_camera_barely_sees_does_not_overrule_the_held_hand():
-    """Eval door 73 (0.97 m): by the end of the pull the trunk's turn has the camera on the floor, and
-    the meter read -5.1 deg on 116 points with the door at 25 deg; the pull went on from there, and the
-    retract, back at rest, read 0.5 deg and took the door for pushed shut."""
+def test_a_panel_the_turned_camera_barely_sees_does_not_overrule_the_held_hand(monkeypatch):
+    """Eval door 73 (0.97 m), as it once ran: by the end of the pull the trunk's turn had the camera on
+    the floor, and the meter read -5.1 deg on 116 points with the door at 25 deg; the pull went on from
+    there, and the retract, back at rest, read 0.5 deg and took the door for pushed shut. The camera now
+    sees that panel; the meter is made to see it as it did then, from 17 deg of opening on."""
+    from apps.door_opening.door_meter import DoorAngleMeter, DoorReading
+
+    read = DoorAngleMeter.read
+
+    def barely(self, frame, expect=None):
+        if expect is not None and expect > math.radians(17):
+            return DoorReading(True, math.radians(-5.1), None, 116)
+        return read(self, frame, expect)
+
+    monkeypatch.setattr(DoorAngleMeter, "read", barely)
     res, judged, hinge, events = _judged_run(73)
     assert res.success and judged["success"], (res.one_line(), judged)
     assert abs(res.door_angle_rad - hinge) < math.radians(3.5)
     assert any("barely seen" in d for _, e, d in events if e == "note"), events
+    retract = next(d for p, e, d in events if p == "retract" and e == "ok")
+    assert "not re-measured" in retract and "barely in view" in retract, retract
 
 
 def test_a_hand_that_backs_off_short_goes_to_rest_clear_of_the_grip_and_of_the_body():

@@ -127,7 +127,8 @@ with open_robot("pybullet", world=DoorSpec.random(1), seed=0, record=sys.argv[1]
 """
 
 
-def test_sigkill_mid_recording_loses_at_most_about_a_second(tmp_path):
+@pytest.mark.parametrize("run", range(3))  # the writer thread once lost whole files to a slow import, 5 runs in 8
+def test_sigkill_mid_recording_loses_at_most_about_a_second(tmp_path, run):
     path = tmp_path / "killed.mcap"
     proc = subprocess.run([sys.executable, "-c", KILL_SCRIPT, str(path)], timeout=120, capture_output=True)
     assert proc.returncode == -9

@@ -93,10 +93,9 @@ def look_view(spec, seed: int = 0, head_offset: float = 0.0) -> DoorView:
 
 def _views(n: int, seed: int) -> list[DoorView]:
     from romeo_sdk.world.door_spec import DoorSpec
-    from romeo_sdk.world.stance import stand_clear
 
     rng = np.random.default_rng(seed)
-    return [look_view(stand_clear(DoorSpec.random(seed * 1000 + i)), i, float(rng.uniform(-0.12, 0.12)))
+    return [look_view(DoorSpec.random(seed * 1000 + i), i, float(rng.uniform(-0.12, 0.12)))
             for i in tqdm(range(n), desc="rendering door views", unit="view", file=sys.stderr)]
 
 

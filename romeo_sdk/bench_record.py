@@ -68,29 +68,29 @@ def _tick_blocks(args, path: Path, bar) -> tuple[list[float], list[bool], int]:
 
 
 def _replay_speed(args, tmp: str, close: bool) -> dict:
-    from apps.door_opening import DoorOpeningApp
+    from romeo_sdk.app_plugins import load_app
     from romeo_sdk.recording.reader import Recording
     from romeo_sdk.registry import open_robot
     from romeo_sdk.world.door_spec import DoorSpec
 
+    run = load_app(args.app).episode({"close": "true" if close else "false"}, {})
     path = Path(tmp) / f"episode_{int(close)}.mcap"
     spec = DoorSpec.random(args.door_seed)
     w0 = time.perf_counter()
     with open_robot(args.backend, world=spec, seed=args.door_seed, record=path) as robot:
-        live = DoorOpeningApp(robot).run(close=close)
+        live = run(robot)
     live_wall = time.perf_counter() - w0
     duration = Recording.load(path).duration_s
     walls, same = [], True
     for _ in range(args.repeats):
         w0 = time.perf_counter()
         with open_robot(f"replay:{path}") as robot:
-            DoorOpeningApp(robot).run(close=close)
+            run(robot)
         walls.append(time.perf_counter() - w0)
         same = same and robot.hardware.replay_report().ok
     wall = float(np.median(walls))
     return {"speed_x": duration / wall, "wall_s": wall, "walls_s": walls, "recorded_s": duration,
-            "live_wall_s": live_wall, "vs_live_x": live_wall / wall, "bit_exact": same,
-            "success": bool(live.success and live.close_success is not False)}
+            "live_wall_s": live_wall, "vs_live_x": live_wall / wall, "bit_exact": same, "success": live.ok}
 
 
 def _ci90(ratios: list[float]) -> list[float]:

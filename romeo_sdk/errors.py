@@ -41,3 +41,7 @@ class PerceptionInputError(RomeoError, ValueError):
 
 class ReplayEndedError(ConnectionLostError):
     """A replay was asked for data past the end of its recording (or before its start)."""
+
+
+class AppNotFoundError(RomeoError, LookupError):
+    """No installed app plugin has this name, or it cannot be loaded."""

@@ -27,7 +27,7 @@ def mesh_handle_dirs() -> list[Path]:
 def eval_draw(index: int, seed: int = 0) -> DoorSpec:
     """Door ``index`` of ``romeo eval door --seed SEED`` (no mesh handles) before the eval steps the robot
     clear of the door's swing (``stand_clear``)."""
-    from romeo_sdk.evaluation.door_eval import door_drawn
+    from apps.door_opening.tools.eval_door import door_drawn
 
     return door_drawn(seed, index, [])
 

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import ast
 import math
 import re
 from dataclasses import replace
@@ -15,8 +14,8 @@ import pytest
 from apps.door_opening import DoorOpeningApp
 from apps.door_opening.config import DoorAppConfig
 from apps.door_opening.geometry import DoorGeometry, rotation_about_line
+from apps.door_opening.tools.eval_door import door_for
 from romeo_sdk import open_robot
-from romeo_sdk.evaluation.door_eval import door_for
 from romeo_sdk.geometry import make_T, rot_x, rot_z
 from romeo_sdk.world.door_spec import DoorSpec, HandleSpec, LatchSpec, RobotPlacement
 from tests.conftest import eval_draw
@@ -122,7 +121,7 @@ def test_the_screw_axis_of_a_held_hands_motion_is_the_line_it_turned_about():
 
 # --------------------------------------------------------------- end to end
 def test_opens_a_door_end_to_end_judged_by_ground_truth():
-    from romeo_sdk.evaluation.door_eval import _judge_open, _Monitor
+    from apps.door_opening.tools.eval_door import _judge_open, _Monitor
 
     with open_robot("pybullet", world=door(), seed=109) as robot:
         monitor = _Monitor(robot)
@@ -141,7 +140,7 @@ def test_opens_a_door_end_to_end_judged_by_ground_truth():
 
 def _judged_run(index: int, close: bool = False):
     """Door ``index`` of ``romeo eval door --seed 0`` (no mesh handles), run by the app and judged."""
-    from romeo_sdk.evaluation.door_eval import _judge_open, _Monitor
+    from apps.door_opening.tools.eval_door import _judge_open, _Monitor
 
     spec = door_for(0, index, [])
     events: list[tuple[str, str, str]] = []
@@ -210,7 +209,7 @@ def test_a_pull_the_reach_cuts_short_lets_the_lever_back_further_and_reaches_the
 def test_a_left_hinge_door_is_opened_and_closed_by_the_left_hand_the_right_arm_never_moving():
     """The app takes the arm on the side of the hinge it perceives (door 18 of ``romeo eval door
     --seed 0``); the right hand, across the body, had followed its arc only to 19.4 deg."""
-    from romeo_sdk.evaluation.door_eval import _judge_open, _Monitor
+    from apps.door_opening.tools.eval_door import _judge_open, _Monitor
 
     spec = door_for(0, 18, [])
     assert spec.hinge_side == "left" and spec.robot.shoulder == "left"
@@ -381,7 +380,7 @@ def test_a_door_a_metre_wide_opens_and_the_arm_gets_back_to_rest():
     # door 55 of ``romeo eval door --seed 0``, 0.999 m wide: where DoorSpec.random put the robot, the door
     # opened to 0.41 rad went through its resting arm, and the retract found no way to rest; standing
     # clear of the swing (``stand_clear``, 4.7 cm further back), the door opens and the arm rests
-    from romeo_sdk.evaluation.door_eval import _judge_open, _Monitor
+    from apps.door_opening.tools.eval_door import _judge_open, _Monitor
 
     spec = door_for(0, 55, [])
     assert spec.width > 0.99
@@ -560,17 +559,3 @@ def test_cli_door_writes_the_episode_json_and_exits_by_outcome(tmp_path):
     assert data["success"] is False and data["failure_reason"]
     assert {"phases", "sim_time_s", "wall_time_s", "door_angle_rad"} <= set(data)
     assert data["phases"][0]["name"] == "look" and "wall_time_s" in data["phases"][0]
-
-
-def test_apps_never_import_a_backend():
-    banned = ("romeo_backend_", "pybullet", "qi")
-    for path in (REPO / "apps").rglob("*.py"):
-        tree = ast.parse(path.read_text())
-        for node in ast.walk(tree):
-            mods = []
-            if isinstance(node, ast.Import):
-                mods = [a.name for a in node.names]
-            elif isinstance(node, ast.ImportFrom) and node.module:
-                mods = [node.module]
-            for m in mods:
-                assert not any(m == b or m.startswith(b) for b in banned), f"{path}: imports {m}"

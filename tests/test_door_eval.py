@@ -6,8 +6,8 @@ import argparse
 import json
 import math
 
+from apps.door_opening.tools import eval_door as door_eval
 from romeo_sdk.errors import DoorSpecError
-from romeo_sdk.evaluation import door_eval
 from romeo_sdk.world.door_spec import DoorSpec
 
 
@@ -23,7 +23,7 @@ def test_a_door_refused_at_setup_is_a_failed_row_and_the_batch_goes_on(tmp_path,
     out = tmp_path / "eval.json"
     args = argparse.Namespace(doors=2, seed=0, workers=1, mode="ours", close=False, handles=None, json=str(out))
     monkeypatch.setenv("ROMEO_HANDLES", str(tmp_path / "none"))  # procedural handles only
-    assert door_eval.run_door_eval(args) == 0
+    assert door_eval.run(args) == 0
     res = json.loads(out.read_text())
     rows = {r["index"]: r for r in res["episodes"]}
     assert rows[1]["failed_phase"] == "setup" and not rows[1]["success"]

@@ -46,7 +46,7 @@ def test_the_robot_stands_at_the_hinge_sides_shoulder_in_mirror_image_placements
 
 
 def test_a_wide_door_swung_open_meets_the_robot_at_rest_until_it_stands_clear():
-    from romeo_sdk.world.stance import SWING_ANGLE, SWING_MARGIN, stand_clear
+    from apps.door_opening.tools.stance import SWING_ANGLE, SWING_MARGIN, stand_clear
 
     wide = eval_draw(17)  # 0.96 m wide: opened to 0.41 rad its panel went through the resting wrist
     with open_robot("pybullet", world=wide, seed=0) as robot:

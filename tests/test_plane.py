@@ -43,9 +43,8 @@ def door_view():
     """The first view of door 5 from its look posture in PyBullet, with the simulator's door plane."""
     from romeo_sdk.bench_plane import look_view
     from romeo_sdk.world.door_spec import DoorSpec
-    from romeo_sdk.world.stance import stand_clear
 
-    view = look_view(stand_clear(DoorSpec.random(5)), seed=5)
+    view = look_view(DoorSpec.random(5), seed=5)
     return view.points, view.normal, view.d
 
 

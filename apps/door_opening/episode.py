@@ -36,6 +36,11 @@ class EpisodeResult:
     close_success: bool | None = None
     close_angle_rad: float | None = None
 
+    @property
+    def ok(self) -> bool:
+        """Opened, and closed where a close was asked for."""
+        return self.success and self.close_success is not False
+
     def to_dict(self) -> dict[str, Any]:
         d = asdict(self)
         if self.close_success is None:

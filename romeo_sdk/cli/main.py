@@ -3,33 +3,9 @@
 from __future__ import annotations
 
 import argparse
-import os
 import sys
-from pathlib import Path
 
 from romeo_sdk.errors import RomeoError
-
-
-def _handle_dirs(arg: str | None) -> list[Path]:
-    """Folders of mesh handles to mix into random doors (``--handles DIR`` or $ROMEO_HANDLES)."""
-    root = arg or os.environ.get("ROMEO_HANDLES")
-    if not root:
-        return []
-    base = Path(root)
-    if not base.is_dir():
-        raise RomeoError(f"handle mesh folder not found: {base}")
-    return sorted(d for d in base.iterdir() if d.is_dir() and any(d.glob("*.stl")))
-
-
-def door_from_args(args: argparse.Namespace):
-    from romeo_sdk.world.door_spec import DoorSpec
-
-    if getattr(args, "door", None):
-        return DoorSpec.load(args.door)
-    from romeo_sdk.world.stance import stand_clear
-
-    # a drawn door, with the robot out of its swing; a spec file is taken as given
-    return stand_clear(DoorSpec.random(args.door_seed, mesh_handle_dirs=_handle_dirs(getattr(args, "handles", None))))
 
 
 def cmd_backends(args: argparse.Namespace) -> int:
@@ -50,90 +26,6 @@ def cmd_backends(args: argparse.Namespace) -> int:
     return 0
 
 
-def cmd_snapshot(args: argparse.Namespace) -> int:
-    from tqdm import tqdm
-
-    from romeo_sdk.control.posture import drive_to
-    from romeo_sdk.imaging import depth_to_colour, write_png
-    from romeo_sdk.registry import open_robot
-
-    spec = door_from_args(args)
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    spec.save(out / "door.json")
-    print(f"door: {spec.to_json(indent=None)}")
-    loc = None
-    if not args.no_localize:
-        from romeo_sdk.perception import HandleLocalizer
-
-        loc = HandleLocalizer()
-    est = None
-    with open_robot(args.backend, world=spec, seed=args.seed, record=args.record) as robot:
-        prof, clock = robot.profile, robot.clock
-        spec_arm = prof.arm_on(spec.robot.shoulder)  # the arm the door's placement is for
-        head, arm, cam = robot.head, robot.arms[spec_arm.name], robot.camera
-        head.set_targets(prof.posture(spec_arm.posture_name("look_door"), head.joint_names), speed=0.5)
-        ready = prof.posture(spec_arm.posture_name("ready"), arm.joint_names)
-        cam.set_resolution(args.resolution)
-        total = 4.0
-        with tqdm(total=total, desc="settling the scene", unit="sim s", file=sys.stderr,
-                  bar_format="{desc}: {n:.1f}/{total:.1f} {unit} |{bar}|", mininterval=0.5) as bar:
-            last_look = [-1.0]
-
-            def tick(_: float = 0.0) -> None:
-                nonlocal est
-                t = clock.now()
-                bar.update(max(0.0, min(t, total) - bar.n))
-                # the localizer looks every 0.25 s once the head is up, as an app would
-                if loc is not None and t >= 1.5 and t - last_look[0] >= 0.25:
-                    est = loc.localize(cam.read())
-                    last_look[0] = t
-
-            # the head comes up with the arm at rest, so the first look sees the handle alone;
-            # then the arm rises into view and the localizer keeps tracking
-            while clock.now() < 1.5:
-                clock.sleep(0.05)
-                tick()
-            if not args.arm_rest:
-                drive_to(arm, clock, ready, timeout=2.5, on_tick=tick)
-            while clock.now() < total:
-                clock.sleep(0.05)
-                tick()
-        frame = cam.read()
-        k = frame.intrinsics
-        paths = [
-            write_png(out / "rgb.png", frame.rgb),
-            write_png(out / "depth.png", depth_to_colour(frame.depth, k.min_range, k.max_range)),
-        ]
-        gt = robot.ground_truth
-        if gt is not None:
-            paths.append(write_png(out / "overview.png", gt.overview_image(960, 720)))
-        if loc is not None:
-            from romeo_sdk.perception.overlay import draw_estimate
-
-            est = loc.localize(frame)
-            print(f"handle: {est.summary()}")
-            T_true = None
-            if gt is not None:
-                from romeo_sdk.evaluation.handle_error import ground_truth_error
-                from romeo_sdk.geometry import inv_T
-
-                T_true = inv_T(frame.T_base_camera) @ gt.T_base_handle()
-                if est.ok:
-                    err = ground_truth_error(est, T_true)
-                    print(f"  vs ground truth: axis point {err['position_mm']:.1f} mm, "
-                          f"lever {err['axis_deg']:.1f} deg, door normal {err['normal_deg']:.2f} deg")
-            overlay = draw_estimate(frame.rgb, k, est.T_camera_handle, T_true, length=est.length or 0.1)
-            paths.append(write_png(out / "handle.png", overlay))
-    valid = float((frame.depth == frame.depth).mean())
-    print(f"camera {k.width}x{k.height}, fov {k.fov_deg[0]:.1f}x{k.fov_deg[1]:.1f} deg, "
-          f"{100 * valid:.0f}% valid depth, t={frame.stamp:.2f} s")
-    for p in paths:
-        print(f"wrote {p}")
-    print(f"wrote {out / 'door.json'} (reproduce with --door {out / 'door.json'})")
-    return 0
-
-
 def cmd_bench(args: argparse.Namespace) -> int:
     from romeo_sdk.bench import run_bench
 
@@ -145,26 +37,6 @@ def build_parser() -> argparse.ArgumentParser:
     sub = ap.add_subparsers(dest="cmd", required=True)
 
     sub.add_parser("backends", help="list the installed backends").set_defaults(fn=cmd_backends)
-
-    dp = sub.add_parser("door", help="open (and --close) a door: the door app, live phase progress, JSON report")
-    from apps.door_opening.cli import add_arguments as door_arguments
-
-    door_arguments(dp)
-    dp.set_defaults(fn=cmd_door)
-
-    sp = sub.add_parser("snapshot", help="write camera RGB, depth and an overview PNG of a door scene")
-    sp.add_argument("--backend", default="pybullet", help="backend URI (default: pybullet)")
-    g = sp.add_mutually_exclusive_group()
-    g.add_argument("--door-seed", type=int, default=0, help="random door from this seed")
-    g.add_argument("--door", help="a DoorSpec JSON file")
-    sp.add_argument("--handles", help="folder of mesh-handle folders to mix into random doors")
-    sp.add_argument("--seed", type=int, default=0, help="backend seed (sensor noise)")
-    sp.add_argument("--resolution", default="vga", help="camera resolution (vga, qvga)")
-    sp.add_argument("--arm-rest", action="store_true", help="leave the arm at rest")
-    sp.add_argument("--out", default="out/snapshot", help="output folder")
-    sp.add_argument("--no-localize", action="store_true", help="skip the handle localizer (handle.png)")
-    sp.add_argument("--record", help="record the run to this MCAP file (opens in Foxglove)")
-    sp.set_defaults(fn=cmd_snapshot)
 
     bp = sub.add_parser("bench", help="benchmarks (print figures, write JSON)")
     bsub = bp.add_subparsers(dest="bench", required=True)
@@ -191,6 +63,7 @@ def build_parser() -> argparse.ArgumentParser:
     br.add_argument("--camera-hz", type=float, default=15.0)
     br.add_argument("--repeats", type=int, default=3, help="timed replays of the episode")
     br.add_argument("--door-seed", type=int, default=109, help="the door episode recorded and replayed")
+    br.add_argument("--app", default="door_opening", help="the installed app whose episode is recorded and replayed")
     br.add_argument("--json", help="write the figures here")
     br.set_defaults(fn=cmd_bench_record)
 
@@ -234,16 +107,6 @@ def build_parser() -> argparse.ArgumentParser:
     pe.add_argument("--json", default="out/eval_perception.json", help="write the figures here")
     pe.add_argument("--png", help="report image (default: next to the JSON)")
     pe.set_defaults(fn=cmd_eval_perception)
-    de = esub.add_parser("door", help="the door app on N random doors, judged from ground truth (JSON + PNG)")
-    de.add_argument("--doors", type=int, default=20)
-    de.add_argument("--seed", type=int, default=0)
-    de.add_argument("--workers", type=int, default=2, help="parallel processes")
-    de.add_argument("--mode", choices=["ours", "seed", "both"], default="ours",
-                    help="the app, the 2017 recipe, or both on the same doors")
-    de.add_argument("--close", action="store_true", help="also close each door and judge that")
-    de.add_argument("--handles", help="folder of mesh-handle folders (default: ../shared/handles or $ROMEO_HANDLES)")
-    de.add_argument("--json", default="out/eval_door.json")
-    de.set_defaults(fn=cmd_eval_door)
     se = esub.add_parser("servo", help="PBVS convergence from random starts to random handle offsets")
     se.add_argument("--starts", type=int, default=50)
     se.add_argument("--seed", type=int, default=0)
@@ -252,6 +115,12 @@ def build_parser() -> argparse.ArgumentParser:
                     help="adaptive gain lambda(0), lambda(inf), lambda'(0) (default: 2017's 1.5 0.12 8)")
     se.add_argument("--json", default="out/eval_servo.json")
     se.set_defaults(fn=cmd_eval_servo)
+    # the apps' own commands (romeo door, romeo eval door, ...), from their plugins
+    from romeo_sdk.app_plugins import CommandGroups, load_apps
+
+    groups = CommandGroups(root=sub, eval=esub, bench=bsub)
+    for plugin in load_apps():
+        plugin.add_commands(groups)
     return ap
 
 
@@ -301,18 +170,6 @@ def cmd_eval_servo(args: argparse.Namespace) -> int:
     from romeo_sdk.evaluation.servo_eval import run_servo_eval
 
     return run_servo_eval(args)
-
-
-def cmd_door(args: argparse.Namespace) -> int:
-    from apps.door_opening.cli import run
-
-    return run(args)
-
-
-def cmd_eval_door(args: argparse.Namespace) -> int:
-    from romeo_sdk.evaluation.door_eval import run_door_eval
-
-    return run_door_eval(args)
 
 
 def cmd_eval_perception(args: argparse.Namespace) -> int:

@@ -18,15 +18,10 @@ import json
 import sys
 import time
 from dataclasses import dataclass
-from importlib import import_module
 from typing import Any
 
 from romeo_sdk.errors import RomeoError
 from romeo_sdk.recording.compare import ReplayReport
-
-# app name in a recording -> "module:function(app_meta, overrides)", which checks the configuration
-# and returns the function that runs the episode on a robot
-APPS = {"door_opening": "apps.door_opening.cli:replayer"}
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -66,13 +61,14 @@ def run(args: argparse.Namespace) -> int:
     overrides = parse_overrides(args.set)
     summary = summarize(args.file)
     app_meta = summary.metadata.get("romeo.app")
-    if not app_meta or app_meta.get("app") not in APPS:
-        raise RomeoError(f"{args.file} holds no app run to replay (no romeo.app metadata naming one of "
-                         f"{', '.join(APPS)}); record one with `romeo door --record FILE.mcap`")
+    if not app_meta or not app_meta.get("app"):
+        raise RomeoError(f"{args.file} holds no app run to replay (no romeo.app metadata naming the app); "
+                         "record one with an app's --record, e.g. `romeo door --record FILE.mcap`")
     if summary.recovered_note:
         print(f"recording: {summary.recovered_note}", file=sys.stderr)
-    module, func = APPS[app_meta["app"]].split(":")
-    rerun = getattr(import_module(module), func)(app_meta, overrides)
+    from romeo_sdk.app_plugins import load_app
+
+    rerun = load_app(app_meta["app"]).episode(app_meta, overrides, progress=True)
     robot_name = summary.metadata.get("romeo", {}).get("robot", "romeo")
     query = "&".join(f"{k}={v}" for k, v in (("speed", args.speed), ("tolerance", args.tolerance)) if v)
     uri = f"replay:{args.file}" + (f"?{query}" if query else "")

@@ -400,12 +400,12 @@ def table(summaries: dict[str, dict]) -> str:
 def run_perception_eval(args) -> int:
     from tqdm import tqdm
 
-    from romeo_sdk.cli.main import _handle_dirs
+    from romeo_sdk.world.handles import default_handle_dirs, handle_dirs
 
     if args.views < 1:
         raise RomeoError("--views must be at least 1")
     methods = ["ours", "seed"] if args.method == "both" else [args.method]
-    mesh_dirs = _handle_dirs(args.handles) if args.handles else _default_handles()
+    mesh_dirs = handle_dirs(args.handles) if args.handles else default_handle_dirs()
     views = [sample_view(args.seed, i, mesh_dirs, args.only) for i in range(args.views)]
     with tqdm(total=len(views), desc="perception views", unit="view", file=sys.stderr) as bar:
         rows = run_views(views, methods, args.noise == "sr300", args.frames, progress=lambda r: bar.update(1))
@@ -430,14 +430,3 @@ def run_perception_eval(args) -> int:
     write_report(rows, methods, summaries, png)
     print(f"wrote {png}")
     return 0
-
-
-def _default_handles() -> list[Path]:
-    """The shared mesh handles beside the clone, or $ROMEO_HANDLES, when present."""
-    import os
-
-    root = os.environ.get("ROMEO_HANDLES") or str(Path(__file__).resolve().parents[3] / "shared" / "handles")
-    base = Path(root)
-    if not base.is_dir():
-        return []
-    return sorted(d for d in base.iterdir() if d.is_dir() and any(d.glob("*.stl")))

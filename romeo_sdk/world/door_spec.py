@@ -172,7 +172,7 @@ class DoorSpec:
         The draw does not know the robot's body: in front of a wide door the
         panel, opened, can pass through the resting arm. ``romeo eval door``
         and the CLI's drawn doors then step the robot back
-        (``romeo_sdk.world.stance.stand_clear``).
+        (the door app's ``tools.stance.stand_clear``).
         """
         rng = np.random.default_rng(seed)
         u = lambda a, b: float(rng.uniform(a, b))  # noqa: E731

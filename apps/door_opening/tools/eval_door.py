@@ -36,7 +36,7 @@ def door_drawn(seed: int, index: int, mesh_dirs: list[str]):
 
 def door_for(seed: int, index: int, mesh_dirs: list[str]):
     """Door ``index`` of the eval with ``seed``, the robot standing clear of its swing (``stand_clear``)."""
-    from romeo_sdk.world.stance import stand_clear
+    from .stance import stand_clear
 
     return stand_clear(door_drawn(seed, index, mesh_dirs))
 
@@ -92,9 +92,10 @@ def _click(robot) -> tuple[float, float]:
 
 def run_episode(seed: int, index: int, mode: str = "ours", close: bool = False,
                 mesh_dirs: tuple[str, ...] = ()) -> dict:
-    from apps.door_opening import DoorOpeningApp
-    from apps.door_opening.seed_recipe import SeedRecipe
     from romeo_sdk.registry import open_robot
+
+    from ..app import DoorOpeningApp
+    from ..seed_recipe import SeedRecipe
 
     try:
         spec = door_for(seed, index, list(mesh_dirs))
@@ -114,7 +115,7 @@ def run_episode(seed: int, index: int, mode: str = "ours", close: bool = False,
             # the 2017 demo looked with its own head pose before the click
             app = SeedRecipe(robot, on_phase=on_phase)
             head = next(iter(robot.heads.values()))
-            from apps.door_opening.seed_recipe import LOOK_2017
+            from ..seed_recipe import LOOK_2017
 
             head.set_targets({k: v for k, v in LOOK_2017.items() if k in head.joint_names})
             robot.clock.sleep(1.5)
@@ -124,7 +125,7 @@ def run_episode(seed: int, index: int, mode: str = "ours", close: bool = False,
         try:
             res = app.run(close=close)
         except RomeoError as e:  # never lose a batch to one door
-            from apps.door_opening import EpisodeResult
+            from ..episode import EpisodeResult
 
             res = EpisodeResult(False, None, failure_reason=f"{type(e).__name__}: {e}", failed_phase="?")
         if not judged:
@@ -170,17 +171,16 @@ def _episode(job):
     return run_episode(*job)
 
 
-def run_door_eval(args) -> int:
+def run(args) -> int:
     from tqdm import tqdm
 
-    from romeo_sdk.cli.main import _handle_dirs
-    from romeo_sdk.evaluation.perception_eval import _default_handles
+    from romeo_sdk.world.handles import default_handle_dirs, handle_dirs
 
     if args.doors < 1:
         raise RomeoError("--doors must be at least 1")
     if args.workers < 1:
         raise RomeoError("--workers must be at least 1")
-    mesh_dirs = tuple(str(d) for d in (_handle_dirs(args.handles) if args.handles else _default_handles()))
+    mesh_dirs = tuple(str(d) for d in (handle_dirs(args.handles) if args.handles else default_handle_dirs()))
     modes = ["ours", "seed"] if args.mode == "both" else [args.mode]
     jobs = [(args.seed, i, m, args.close, mesh_dirs) for m in modes for i in range(args.doors)]
     rows: list[dict] = []
@@ -224,7 +224,7 @@ def run_door_eval(args) -> int:
     write_figures(json_path, out)
     if failing:
         print(f"wrote {len(failing)} failing door specs to {fail_dir} (replay one: romeo door --door FILE)")
-    from romeo_sdk.evaluation.door_report import write_door_report
+    from .eval_report import write_door_report
 
     png = write_door_report(rows, json_path.with_suffix(".png"))
     print(f"wrote {png}")

@@ -1,9 +1,11 @@
-"""``romeo door``: one door-opening episode from the command line."""
+"""``romeo door``: one door-opening episode from the command line; ``episode_runner`` for ``romeo replay``."""
 
 from __future__ import annotations
 
 import argparse
 import sys
+from collections.abc import Mapping
+from typing import Any
 
 from romeo_sdk.errors import RomeoError
 
@@ -46,19 +48,21 @@ def progress(robot, phases: list[str]):
     return bar, on_phase
 
 
-def replayer(app_meta: dict[str, str], overrides: dict):
-    """The app as a recording says it ran (its configuration, ``close``), with ``overrides``: for ``romeo replay``.
+def episode_runner(meta: Mapping[str, str], overrides: Mapping[str, Any], show_progress: bool = False):
+    """The app as a recording says it ran (its configuration, ``close``), with ``overrides``.
 
     The configuration is checked here, before any robot is opened; the returned
     function runs the episode on a robot.
     """
     from apps.door_opening import CLOSE_PHASES, OPEN_PHASES, DoorAppConfig, DoorOpeningApp
 
-    config = DoorAppConfig.from_json(app_meta.get("config", "{}")).with_overrides(overrides)
-    close = app_meta.get("close") == "true"
+    config = DoorAppConfig.from_json(meta.get("config", "{}")).with_overrides(dict(overrides))
+    close = meta.get("close") == "true"
     phases = list(OPEN_PHASES) + (list(CLOSE_PHASES) if close else [])
 
     def run_on(robot):
+        if not show_progress:
+            return DoorOpeningApp(robot, config).run(close=close)
         bar, on_phase = progress(robot, phases)
         try:
             return DoorOpeningApp(robot, config, on_phase=on_phase).run(close=close)
@@ -70,9 +74,10 @@ def replayer(app_meta: dict[str, str], overrides: dict):
 
 def run(args: argparse.Namespace) -> int:
     from apps.door_opening import CLOSE_PHASES, OPEN_PHASES, DoorAppConfig, DoorOpeningApp
-    from romeo_sdk.cli.main import door_from_args
     from romeo_sdk.figures import write_figures
     from romeo_sdk.registry import open_robot
+
+    from .scene import door_from_args
 
     sim = args.backend.split("?")[0].split(":")[0] == "pybullet"
     uri = args.backend
@@ -120,5 +125,4 @@ def run(args: argparse.Namespace) -> int:
         write_figures(args.json, data)
     if args.record:
         print(f"wrote {args.record} (romeo inspect {args.record})")
-    ok = result.success and (result.close_success is not False)
-    return 0 if ok else 1
+    return 0 if result.ok else 1

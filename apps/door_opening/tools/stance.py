@@ -19,8 +19,10 @@ import math
 from romeo_sdk.errors import DoorSpecError
 from romeo_sdk.world.door_spec import DoorSpec
 
-#: rad: the door app's opening target (``DoorAppConfig.open_angle``), 0.06 rad past a success's 0.35
-SWING_ANGLE = 0.41
+from ..config import DoorAppConfig
+
+#: rad: the door app's opening target, which the robot must be clear of
+SWING_ANGLE = DoorAppConfig().open_angle
 #: m: how near the panel swung to ``SWING_ANGLE`` may come to the robot at rest
 SWING_MARGIN = 0.01
 #: m: the farthest the robot steps back; a door needing more is refused, not silently made unreachable

@@ -92,7 +92,8 @@ def run_bench(args: argparse.Namespace) -> int:
         hw = robot.hardware
         if hasattr(hw, "render_empty_ms"):
             out["render_ms_empty_qvga"] = hw.render_empty_ms("qvga")
-    out["physics_hz"] = 1.0 / robot.hardware.dt if hasattr(robot.hardware, "dt") else float("nan")
+    step = robot.hardware.clock_step
+    out["physics_hz"] = 1.0 / step if step else float("nan")
     out["backend"] = args.backend
     print_figures(out)
     if args.json:

@@ -12,7 +12,7 @@ from __future__ import annotations
 from abc import ABC, abstractmethod
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -22,6 +22,10 @@ from romeo_sdk.interfaces.ground_truth import GroundTruth
 from romeo_sdk.interfaces.joints import JointState
 from romeo_sdk.model import KinematicModel
 from romeo_sdk.profiles.profile import RobotProfile
+
+if TYPE_CHECKING:
+    from romeo_sdk.events import EventSink
+    from romeo_sdk.recording.compare import ReplayReport
 
 
 @dataclass(frozen=True)
@@ -90,13 +94,56 @@ class Hardware(ABC):
     @abstractmethod
     def read_rgbd(self, camera: str, resolution: str) -> RGBDFrame: ...
 
-    @abstractmethod
+    #: what the backend was created with (``Backend.create``); the default ``T_base_frame`` uses its model
+    options: BackendOptions
+
     def T_base_frame(self, frame: str) -> np.ndarray:
-        """Pose of a model frame in the robot base frame, from measured joints."""
+        """Pose of a model frame in the robot base frame: forward kinematics of the measured joints.
+
+        A backend only overrides this where it knows better (a simulator's own
+        link poses); a new backend needs nothing but joints, commands, hands
+        and cameras.
+        """
+        fk = self.__dict__.get("_fk_default")
+        if fk is None:
+            fk = self.__dict__["_fk_default"] = _MeasuredFK(self.options)
+        return fk.T_base_frame(self, frame)
 
     def ground_truth(self) -> GroundTruth | None:
         """Simulators override this; robots and replays have none."""
         return None
+
+    def event_sink(self) -> EventSink | None:
+        """Where the app's events go on this backend (a recorder, a replay's comparison), if anywhere."""
+        return None
+
+    def replay_report(self) -> ReplayReport | None:
+        """How a re-run compared with its recording, on a replay; ``None`` elsewhere."""
+        return None
+
+
+class _MeasuredFK:
+    """Forward kinematics of a hardware's measured joints, computed once per clock instant."""
+
+    def __init__(self, options: BackendOptions) -> None:
+        from romeo_sdk.control.ik import KinematicIK
+
+        self.ik = KinematicIK(options.model)
+        # every joint a part commands, which every backend serves; the others stay at the model's neutral
+        self.names = tuple(n for n in options.profile.controlled_joints() if n in options.model.joints)
+        self.stamp: float | None = None
+
+    def T_base_frame(self, hw: Hardware, frame: str) -> np.ndarray:
+        from romeo_sdk.errors import CommandError
+
+        now = hw.clock.now()
+        if self.stamp != now:
+            st = hw.read_joints(self.names)
+            self.ik.set(dict(zip(st.names, st.position, strict=True)))
+            self.stamp = now
+        if not self.ik.model.existFrame(frame):
+            raise CommandError(f"unknown frame '{frame}'")
+        return self.ik.T_base(frame)
 
 
 class Backend(ABC):

@@ -7,13 +7,16 @@ from __future__ import annotations
 from dataclasses import dataclass
 from importlib import metadata
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 from urllib.parse import parse_qsl
 
 from romeo_sdk.errors import BackendNotFoundError, BackendUnavailableError
 from romeo_sdk.hardware import Backend, BackendOptions, BackendURI
 from romeo_sdk.model import KinematicModel
 from romeo_sdk.profiles.profile import RobotProfile, load_profile
+
+if TYPE_CHECKING:
+    from romeo_sdk.robot import Robot
 
 ENTRY_POINT_GROUP = "romeo_sdk.backends"
 
@@ -78,7 +81,7 @@ def open_robot(
     seed: int = 0,
     record: str | Path | None = None,
     **extra: Any,
-) -> Any:
+) -> Robot:
     """Create a ``Robot`` for ``uri`` (not yet connected: use it in a ``with`` block).
 
     ``record``: an MCAP file that gets every frame, joint state and command

@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 from types import TracebackType
-from typing import Any
+from typing import TypeVar
 
+from romeo_sdk.errors import RomeoError
+from romeo_sdk.events import EventSink, NullEventSink
 from romeo_sdk.hardware import BackendOptions, BackendURI, Hardware
 from romeo_sdk.interfaces.ground_truth import GroundTruth
 from romeo_sdk.model import KinematicModel
@@ -13,12 +15,14 @@ from romeo_sdk.parts.camera import Camera
 from romeo_sdk.parts.clock import SupervisedClock
 from romeo_sdk.parts.gripper import SafeGripper
 from romeo_sdk.parts.head import SafeHead
-from romeo_sdk.profiles.profile import RobotProfile
+from romeo_sdk.profiles.profile import ArmSpec, RobotProfile
+
+P = TypeVar("P")
 
 
 class Robot:
-    """Parts by name (``robot.right_arm``, ``robot.left_arm``, ``robot.right_hand``,
-    ``robot.left_hand``, ``robot.head``, ``robot.camera``), the clock and the kinematic model.
+    """Parts by name (``robot.arm("right_arm")``, ``robot.arms``, ...) and by role (``robot.right_arm``,
+    ``robot.left_hand``, ``robot.head``, ``robot.camera``), the clock, the kinematic model and the event sink.
 
     Use it as a context manager: connect on entry; on exit, even after Ctrl-C or
     an exception in the app, the arms stop and the hands keep their aperture.
@@ -74,7 +78,7 @@ class Robot:
         self.disconnect()
 
     @property
-    def parts(self) -> dict[str, Any]:
+    def parts(self) -> dict[str, SafeArm | SafeGripper | SafeHead | Camera]:
         return {**self.arms, **self.grippers, **self.heads, **self.cameras}
 
     @property
@@ -86,15 +90,60 @@ class Robot:
     def hardware(self) -> Hardware:
         return self._hw
 
-    def __getattr__(self, name: str) -> Any:
-        # Only called for attributes not found normally: resolve part names.
-        if name.startswith("_"):
-            raise AttributeError(name)
-        for table in ("arms", "grippers", "heads", "cameras"):
-            parts = self.__dict__.get(table, {})
-            if name in parts:
-                return parts[name]
-        if not self.__dict__.get("_connected", False):
-            raise AttributeError(f"'{name}': connect the robot first (use `with robot:`)")
-        raise AttributeError(f"robot '{self.profile.name}' has no part '{name}'; "
-                             f"it has {', '.join(self.parts)}")
+    @property
+    def events(self) -> EventSink:
+        """Where the app reports its phases, estimates and configuration (recorded, compared, or dropped)."""
+        return self._hw.event_sink() or _NO_EVENTS
+
+    # ------------------------------------------------------------- parts
+    def arm(self, name: str) -> SafeArm:
+        return self._part(self.arms, name, "arm")
+
+    def gripper(self, name: str) -> SafeGripper:
+        return self._part(self.grippers, name, "gripper")
+
+    @property
+    def right_arm(self) -> SafeArm:
+        """The arm on the body's right (the profile's ``side``)."""
+        return self.arm(self._side("right").name)
+
+    @property
+    def left_arm(self) -> SafeArm:
+        return self.arm(self._side("left").name)
+
+    @property
+    def right_hand(self) -> SafeGripper:
+        """The gripper of the right arm."""
+        return self.gripper(self.profile.hand_of(self._side("right").name))
+
+    @property
+    def left_hand(self) -> SafeGripper:
+        return self.gripper(self.profile.hand_of(self._side("left").name))
+
+    @property
+    def head(self) -> SafeHead:
+        """The profile's (first) head."""
+        return self._part(self.heads, next(iter(self.profile.heads), ""), "head")
+
+    @property
+    def camera(self) -> Camera:
+        """The profile's (first) camera."""
+        return self._part(self.cameras, next(iter(self.profile.cameras), ""), "camera")
+
+    def _side(self, side: str) -> ArmSpec:
+        arm = next((a for a in self.profile.arms.values() if a.side == side), None)
+        if arm is None:
+            raise RomeoError(f"robot '{self.profile.name}' has no arm on its {side}; it has "
+                             f"{', '.join(self.profile.arms) or 'no arms'}")
+        return arm
+
+    def _part(self, table: dict[str, P], name: str, kind: str) -> P:
+        if not self._connected:
+            raise RomeoError(f"the robot's {kind} '{name}': connect the robot first (use `with open_robot(...)`)")
+        if name not in table:
+            raise RomeoError(f"robot '{self.profile.name}' has no {kind} '{name}'; it has "
+                             f"{', '.join(table) or 'none'}")
+        return table[name]
+
+
+_NO_EVENTS = NullEventSink()

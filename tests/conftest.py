@@ -8,6 +8,7 @@ from pathlib import Path
 import pytest
 
 from romeo_sdk import open_robot
+from romeo_sdk.testing.contract import feed  # noqa: F401 (tests import it from here too)
 from romeo_sdk.world.door_spec import DoorSpec
 
 # Backends the contract suite must pass; naoqi joins when it exists.
@@ -55,12 +56,3 @@ def robot(backend_uri, request, tmp_path):
         yield r
     report = r.hardware.replay_report()
     assert report.ok, report.render()
-
-
-def feed(arm, clock, v, seconds: float, tick: float = 0.01):
-    """Command ``v`` every tick for ``seconds`` (as a control loop would)."""
-    applied = None
-    for _ in range(round(seconds / tick)):
-        applied = arm.command_velocities(v)
-        clock.sleep(tick)
-    return applied

@@ -131,9 +131,9 @@ class DoorOpeningApp:
         self.hand = self.robot.grippers[self.hand_name]
         self.grip_spec = prof.grippers[self.hand_name]
         self.grip_center = np.asarray(self.grip_spec.grasp_region_center, float)
-        # the configuration's hand yaws are a right hand's: a left hand's tip frame is its mirror
-        # image with z reversed (see the profile), so the same grasp, mirrored, has the yaw negated
-        self.yaw_sign = -1.0 if self.arm.spec.side == "left" else 1.0
+        # the configuration's hand yaws are the profile's reference hand's: on its mirror image the
+        # same grasp, mirrored, has the yaw negated
+        self.yaw_sign = self.arm.spec.mirror_sign
         self.tilt, self.yaw = self.cfg.palm_tilt, self.cfg.palm_yaw * self.yaw_sign
         self.loop = None
 
@@ -164,10 +164,9 @@ class DoorOpeningApp:
         t_sim0, t_wall0 = self.clock.now(), time.perf_counter()
         result = EpisodeResult(success=False, door_angle_rad=None)
         order = list(OPEN_PHASES) + (list(CLOSE_PHASES) if close else [])
-        rec = getattr(self.robot.hardware, "recorder", None)
-        if rec is not None and hasattr(rec, "add_metadata"):  # what `romeo replay` needs to re-run it
-            rec.add_metadata("romeo.app", {"app": "door_opening", "close": "true" if close else "false",
-                                           "config": self.cfg.to_json()})
+        # what `romeo replay` needs to re-run it
+        self.robot.events.add_metadata("romeo.app", {"app": "door_opening", "close": "true" if close else "false",
+                                                     "config": self.cfg.to_json()})
         i = 0
         try:
             while i < len(order):
@@ -237,10 +236,8 @@ class DoorOpeningApp:
         return None
 
     def _event(self, phase: str, event: str, detail: str) -> None:
-        rec = getattr(self.robot.hardware, "recorder", None)
-        if rec is not None:
-            rec.log_event(f"phase {phase} {event}{': ' + detail if detail else ''}", self.clock.now(),
-                          level="WARNING" if event in ("failed", "retry") else "INFO", name="door_app")
+        self.robot.events.log_event(f"phase {phase} {event}{': ' + detail if detail else ''}", self.clock.now(),
+                                    level="WARNING" if event in ("failed", "retry") else "INFO", name="door_app")
         if self.on_phase is not None:
             self.on_phase(phase, event, detail)
 
@@ -531,7 +528,7 @@ class DoorOpeningApp:
             return "no head: the camera looks where it is mounted"
         cam = next(iter(self.robot.profile.cameras.values()))
         self.ik.set({**self._arm_q(), **self._head_q()})
-        aimed = self.head.joint_names[:3]  # the neck and head pitch; a head roll only turns the image
+        aimed = next(iter(self.robot.profile.heads.values())).aim_joints
         self.ik.aim(cam.frame, T_frame_optical(cam), aimed, np.asarray(target, float))
         q_head = self.ik.positions(aimed)
         if self.door_angle:
@@ -1776,11 +1773,10 @@ class DoorOpeningApp:
             self.arm.stop()
 
     def _log_tf(self, child: str, T: np.ndarray) -> None:
-        rec = getattr(self.robot.hardware, "recorder", None)
-        if rec is not None:
-            rec.log_transform("base_link", child, T, self.clock.now())
-            if child == "handle_estimate" and hasattr(rec, "log_handle_marker") and self.door is not None:
-                rec.log_handle_marker(T, self.door.length, self.clock.now())
+        events = self.robot.events
+        events.log_transform("base_link", child, T, self.clock.now())
+        if child == "handle_estimate" and self.door is not None:
+            events.log_handle_marker(T, self.door.length, self.clock.now())
 
     def _log_door(self, angle: float) -> None:
         """The perceived door plane (on the panel at the handle's axis, z its normal), as it swings."""

@@ -11,12 +11,15 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 
 from romeo_sdk.control.whole_body import ControlError, ControlResult, WholeBodyController
 from romeo_sdk.geometry import inv_T, pose_error
+
+if TYPE_CHECKING:
+    from romeo_sdk.robot import Robot
 
 Frame = Literal["hand", "wrist", "handle", "door", "base"]
 
@@ -38,11 +41,11 @@ class MoveReport:
 class ArmLoop:
     """Ties a WholeBodyController to a robot's arm and clock."""
 
-    def __init__(self, robot, controller: WholeBodyController | None = None, arm: str | None = None,
+    def __init__(self, robot: Robot, controller: WholeBodyController | None = None, arm: str | None = None,
                  hand_pose: Callable[[], np.ndarray] | None = None) -> None:
         self.robot = robot
         self.arm_name = arm or next(iter(robot.profile.arms))
-        self.arm = getattr(robot, self.arm_name)
+        self.arm = robot.arm(self.arm_name)
         self.wbc = controller or WholeBodyController(robot.profile, robot.model, self.arm_name)
         self.clock = robot.clock
         self.dt = self.wbc.dt
@@ -52,7 +55,7 @@ class ArmLoop:
 
     def sync(self) -> np.ndarray:
         head = {}
-        if self.wbc.head_joints and hasattr(self.robot, "head"):
+        if self.wbc.head_joints and self.robot.heads:
             st = self.robot.head.state()
             head = dict(zip(st.names, st.position, strict=True))
         self.wbc.set_state(self.arm.state().position, head)
@@ -66,7 +69,7 @@ class ArmLoop:
         """Command one tick's answer (or stop), then sleep one tick of backend time."""
         if res.ok:
             self.arm.command_velocities(res.velocities)
-            if res.head_targets and hasattr(self.robot, "head"):  # the gaze task moved the head
+            if res.head_targets and self.robot.heads:  # the gaze task moved the head
                 self.robot.head.set_targets(res.head_targets, speed=0.3)
         else:
             self.arm.stop()

@@ -89,7 +89,7 @@ class WholeBodyController:
         with quiet_stdout(stderr=True):  # placo lists the link pairs touching in the neutral pose
             self.robot = placo.RobotWrapper(str(model.urdf_path), 0, self._urdf_for_control(model))
         self.joint_names = (*self.arm.joints, *self.arm.whole_body_joints)
-        self.head_joints = next(iter(profile.heads.values())).joints[:2] if profile.heads else ()
+        self.head_joints = next(iter(profile.heads.values())).gaze_joints if profile.heads else ()
         c = profile.control
         lo, hi, vel = model.limits(self.joint_names + tuple(self.head_joints))
         self.lower = lo + c.position_margin

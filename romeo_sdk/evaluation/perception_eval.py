@@ -207,7 +207,7 @@ def _hand_scene(robot, gt, T_world_base, hp, view: View):
             break
     err, ik = best
     q_arm = ik.positions(joints)
-    ik.aim(camspec.frame, T_frame_optical(camspec), head.joints[:3], grip_b)
+    ik.aim(camspec.frame, T_frame_optical(camspec), head.aim_joints, grip_b)
     head_q = ik.positions(head.joints)
     rest = {j: prof.postures["rest"][j] for j in arm.joints if j in prof.postures["rest"]}
     trunk = {j: q_arm[j] for j in arm.whole_body_joints}

@@ -98,8 +98,8 @@ def run_start(seed: int, index: int, mode: str, timeout: float = 5.0,
             head = next(iter(prof.heads.values()))
             ik.set(q0)
             target = (gt.T_base_hand()[:3, 3] + T_goal[:3, 3]) / 2  # start and goal both in view
-            ik.aim(cam.frame, T_frame_optical(cam), head.joints[:3], target)  # neck yaw, pitch, head pitch
-            gt.set_joint_positions(ik.positions(head.joints[:3]))
+            ik.aim(cam.frame, T_frame_optical(cam), head.aim_joints, target)
+            gt.set_joint_positions(ik.positions(head.aim_joints))
             visual = VisualHandPose(robot, loop, fk_until_seen=True)
             loop.hand_pose = visual
         # judged on the true hand: 1 mm / 1 deg on truth, 5 mm / 2 deg otherwise; the servo

@@ -85,6 +85,10 @@ class ArmSpec:
     postures: dict[str, str] = field(default_factory=dict)
     self_collision_links: tuple[str, ...] = ()
     self_collision_against: tuple[str, ...] = ()
+    # +1 for an arm whose tip frame has the profile's reference handedness, -1 for its mirror image:
+    # a turn of the hand about its palm normal reads the other way on a mirrored hand, so an app's
+    # hand yaws (written for the reference hand) are multiplied by this
+    mirror_sign: float = 1.0
 
     def posture_name(self, role: str) -> str:
         """This arm's posture for ``role`` (the role's own name when the arm gives none)."""
@@ -111,8 +115,22 @@ class GripperSpec:
 
 @dataclass(frozen=True)
 class HeadSpec:
+    """The head's joints, and which of them do what.
+
+    ``aim_joints`` point the camera (a head roll only turns the image);
+    ``gaze_joints`` are the ones the whole-body QP may turn to keep the hand in
+    view (the neck's). Both default to all the joints.
+    """
+
     name: str
     joints: tuple[str, ...]
+    aim_joints: tuple[str, ...] = ()
+    gaze_joints: tuple[str, ...] = ()
+
+    def __post_init__(self) -> None:
+        for role in ("aim_joints", "gaze_joints"):
+            if not getattr(self, role):
+                object.__setattr__(self, role, self.joints)
 
 
 @dataclass(frozen=True)
@@ -229,7 +247,24 @@ def _arm(name: str, a: dict[str, Any], wb: dict[str, Any], source: str) -> ArmSp
         postures={str(k): str(v) for k, v in postures.items()},
         self_collision_links=tuple(a.get("self_collision_links", wb.get("self_collision_links", ()))),
         self_collision_against=tuple(a.get("self_collision_against", wb.get("self_collision_against", ()))),
+        mirror_sign=_sign(a.get("mirror_sign", 1.0), f"{source}: arms.{name}.mirror_sign"),
     )
+
+
+def _sign(value: Any, where: str) -> float:
+    if value not in (1, -1):
+        raise ProfileError(f"profile {where} is 1 or -1, not {value!r}")
+    return float(value)
+
+
+def _head(name: str, h: dict[str, Any], source: str) -> HeadSpec:
+    joints = tuple(h["joints"])
+    roles = {r: tuple(h.get(r, ())) for r in ("aim_joints", "gaze_joints")}
+    for role, names in roles.items():
+        bad = [j for j in names if j not in joints]
+        if bad:
+            raise ProfileError(f"profile {source}: heads.{name}.{role} names joints the head lacks: {', '.join(bad)}")
+    return HeadSpec(name, joints, **roles)
 
 
 def parse_profile(data: dict[str, Any], source: str = "<dict>") -> RobotProfile:
@@ -249,7 +284,7 @@ def parse_profile(data: dict[str, Any], source: str = "<dict>") -> RobotProfile:
                            _box(g.get("fist_box"), f"{source}: grippers.{n}.fist_box"))
             for n, g in data.get("grippers", {}).items()
         }
-        heads = {n: HeadSpec(n, tuple(h["joints"])) for n, h in data.get("heads", {}).items()}
+        heads = {n: _head(n, h, source) for n, h in data.get("heads", {}).items()}
         cameras = {
             n: CameraSpec(
                 n, k["frame"], tuple(k.get("optical_rpy", (0.0, 0.0, 0.0))), int(k["width"]),

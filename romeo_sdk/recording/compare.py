@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from romeo_sdk.events import EventSink
 from romeo_sdk.geometry import R_to_quat
 from romeo_sdk.recording.reader import Recording
 
@@ -86,7 +87,7 @@ class ReplayReport:
         return "\n".join(lines)
 
 
-class Expectation:
+class Expectation(EventSink):
     """The recorded streams a re-run is compared with as it runs.
 
     It also takes ``log_event``/``log_transform`` calls as a recorder would, so

@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 
 from romeo_sdk.errors import RomeoError
+from romeo_sdk.events import EventSink
 
 CHUNK_BYTES = 4 * 1024 * 1024  # ~0.2 s of VGA RGB-D at 15 Hz: the loss bound after a crash
 CHUNK_SECONDS = 1.0  # and at least this often, in log time
@@ -115,7 +116,7 @@ def _import_encoders() -> None:
         importlib.import_module(name)
 
 
-class Recorder:
+class Recorder(EventSink):
     """``log_*`` from any thread; ``close()`` at the end (or use it as a context manager)."""
 
     def __init__(self, path: str | Path, metadata: dict[str, Any] | None = None,

@@ -110,3 +110,10 @@ class RecordingHardware(Hardware):
 
     def ground_truth(self):
         return self.inner.ground_truth()
+
+    def event_sink(self) -> Recorder:
+        """The app's events are recorded beside what the robot saw."""
+        return self.recorder
+
+    def replay_report(self):
+        return self.inner.replay_report()

@@ -103,7 +103,7 @@ def run(args: argparse.Namespace) -> int:
                              before_phase=before if args.step else None)
         result = app.run(close=args.close)
         bar.close()
-        report = robot.hardware.replay_report() if hasattr(robot.hardware, "replay_report") else None
+        report = robot.hardware.replay_report()
         truth = None
         if robot.ground_truth is not None:  # the simulator's word, for the report only: the app never saw it
             gt = robot.ground_truth

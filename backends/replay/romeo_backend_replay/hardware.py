@@ -4,8 +4,8 @@ Sensors answer with what was recorded at, or last before, the replay clock's
 instant: joint states, hand aperture and grasp, camera frames (bit for bit,
 with their recorded pose and intrinsics). Commands move nothing; each is held
 to the recorded one in the same place of its stream (``Expectation``), and so
-are the app's phase events and estimates, which reach ``recorder`` as they
-would reach a real recorder. Asking for data past the recording's end raises
+are the app's phase events and estimates, which reach the robot's event sink
+(``event_sink``) as they would reach a recorder. Asking for data past the recording's end raises
 ``ReplayEndedError``, the replay's "lost connection".
 """
 
@@ -43,7 +43,6 @@ class ReplayHardware(Hardware):
         exact = self.clock_step is not None and not rec.dropped() and all(
             s.values[0].depth_encoding == "32FC1" for s in rec.frames.values() if len(s))
         self.expect = Expectation(rec, exact, tolerance)
-        self.recorder = self.expect  # the app's events and estimates are compared, not written
         self.speed = speed
         self.clock = ReplayClock(self.clock_step, speed)
         self._frame_cache: dict[tuple[str, str], tuple[int, RGBDFrame]] = {}
@@ -58,6 +57,10 @@ class ReplayHardware(Hardware):
 
     def disconnect(self) -> None:
         """Nothing to release: the recording stays readable for the report."""
+
+    def event_sink(self) -> Expectation:
+        """The app's events and estimates are compared with the recorded ones, not written."""
+        return self.expect
 
     def replay_report(self) -> ReplayReport:
         notes = []

@@ -1,0 +1,246 @@
+"""The backend contract: the tests every backend must pass, on any robot profile.
+
+A backend (ours or a third party's) runs them by importing them into a test
+module and giving them a ``robot`` fixture, an open robot on that backend::
+
+    # tests/test_contract.py of your backend
+    import pytest
+    from romeo_sdk import open_robot
+    from romeo_sdk.testing.contract import *  # noqa: F403 (the contract's tests)
+
+    @pytest.fixture
+    def robot():
+        with open_robot("mybackend://127.0.0.1", profile="romeo") as r:
+            yield r
+
+Joints, limits and optics come from the robot's own profile, so the contract
+holds for another robot as it does for ROMEO. A simulator should put a door in
+front of the robot (most of the camera's pixels must have depth).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from romeo_sdk.errors import CommandError
+from romeo_sdk.robot import Robot
+
+__all__ = [
+    "feed",
+    "probe_arm",
+    "test_bad_commands_are_rejected_and_arm_holds",
+    "test_frame_ids_increase_and_stamps_follow_the_clock",
+    "test_frame_shapes_dtypes_and_intrinsics",
+    "test_gripper_opens_closes_and_holds_nothing_in_air",
+    "test_head_reaches_clamped_targets_and_rejects_nan",
+    "test_limits_never_exceeded_even_when_asked_for_more",
+    "test_mapping_command_moves_only_named_joints",
+    "test_stop_takes_effect_within_one_tick",
+    "test_unknown_resolution_is_a_clear_error",
+    "test_velocity_moves_joint_at_commanded_rate",
+    "test_watchdog_zeroes_velocity_when_commands_stop",
+]
+
+RATE_TOL = 0.10  # relative error allowed on the commanded rate
+
+
+def feed(arm, clock, v, seconds: float, tick: float = 0.01):
+    """Command ``v`` every tick for ``seconds`` (as a control loop would)."""
+    applied = None
+    for _ in range(round(seconds / tick)):
+        applied = arm.command_velocities(v)
+        clock.sleep(tick)
+    return applied
+
+
+def probe_arm(robot: Robot):
+    """The arm the contract drives (the profile's first) and its probe joint: the elbow, or what stands for it."""
+    arm = next(iter(robot.arms.values()))
+    joints = arm.spec.joints
+    return arm, joints[3] if len(joints) > 3 else joints[-1]
+
+
+# ------------------------------------------------------------------ camera
+@pytest.mark.parametrize("resolution", ["vga", "qvga"])
+def test_frame_shapes_dtypes_and_intrinsics(robot, resolution):
+    cam = robot.camera
+    spec = next(iter(robot.profile.cameras.values()))
+    if resolution not in spec.resolutions:
+        pytest.skip(f"the profile's camera has no {resolution}")
+    cam.set_resolution(resolution)
+    f = cam.read()
+    k = f.intrinsics
+    assert f.rgb.dtype == np.uint8 and f.rgb.shape == (k.height, k.width, 3)
+    assert f.depth.dtype == np.float32 and f.depth.shape == (k.height, k.width)
+    assert (k.width, k.height) == spec.resolutions[resolution]
+    assert k.cx == pytest.approx((k.width - 1) / 2) and k.cy == pytest.approx((k.height - 1) / 2)
+    hfov, vfov = k.fov_deg
+    assert hfov == pytest.approx(spec.hfov_deg, abs=1) and vfov == pytest.approx(spec.vfov_deg, abs=1)
+    valid = f.depth[np.isfinite(f.depth)]
+    assert valid.size > 0.5 * f.depth.size
+    assert valid.min() >= k.min_range and valid.max() <= k.max_range
+    assert f.T_base_camera.shape == (4, 4)
+    np.testing.assert_allclose(f.T_base_camera[:3, :3] @ f.T_base_camera[:3, :3].T, np.eye(3), atol=1e-6)
+    assert f.stamp == pytest.approx(robot.clock.now())
+
+
+def test_frame_ids_increase_and_stamps_follow_the_clock(robot):
+    a = robot.camera.read()
+    robot.clock.sleep(0.1)
+    b = robot.camera.read()
+    assert b.frame_id > a.frame_id
+    assert b.stamp - a.stamp == pytest.approx(0.1, abs=1e-9)
+
+
+def test_unknown_resolution_is_a_clear_error(robot):
+    with pytest.raises(CommandError, match="vga"):
+        robot.camera.set_resolution("8k")
+
+
+# -------------------------------------------------------------------- arm
+def test_velocity_moves_joint_at_commanded_rate(robot):
+    """The probe joint, the first joint and the first whole-body joint, each at its own speed."""
+    arm, probe = probe_arm(robot)
+    clock = robot.clock
+    cases = [(probe, 0.4), (arm.spec.joints[0], -0.3)] + [(j, 0.2) for j in arm.spec.whole_body_joints[:1]]
+    for joint, v in cases:
+        i = arm.joint_names.index(joint)
+        q0 = arm.positions()[i]
+        cmd = np.zeros(len(arm.joint_names))
+        cmd[i] = v
+        feed(arm, clock, cmd, 0.1)  # let the motor reach speed
+        q1, t1 = arm.positions()[i], clock.now()
+        feed(arm, clock, cmd, 0.3)
+        q2, t2 = arm.positions()[i], clock.now()
+        assert np.sign(q2 - q0) == np.sign(v), joint
+        rate = (q2 - q1) / (t2 - t1)
+        assert rate == pytest.approx(v, rel=RATE_TOL), joint
+        assert arm.velocities()[i] == pytest.approx(v, rel=0.2), joint
+        arm.stop()
+        clock.sleep(0.1)
+
+
+def test_limits_never_exceeded_even_when_asked_for_more(robot):
+    arm, probe = probe_arm(robot)
+    clock, lim = robot.clock, arm.limits
+    i = arm.joint_names.index(probe)
+    cmd = np.zeros(len(arm.joint_names))
+    cmd[i] = 50.0  # far past the velocity limit, toward the upper position limit
+    peak_v, peak_q = 0.0, -np.inf
+    for _ in range(300):
+        applied = arm.command_velocities(cmd)
+        assert np.all(np.abs(applied) <= lim.velocity + 1e-12)
+        clock.sleep(0.01)
+        peak_q = max(peak_q, arm.positions()[i])
+        peak_v = max(peak_v, abs(arm.velocities()[i]))
+    urdf_upper = robot.model.joints[probe].upper
+    assert peak_q <= lim.upper[i] + 0.005 < urdf_upper
+    assert peak_v <= lim.velocity[i] * 1.1
+    assert arm.positions()[i] == pytest.approx(lim.upper[i], abs=0.01)  # it did get there
+
+
+def test_stop_takes_effect_within_one_tick(robot):
+    arm, probe = probe_arm(robot)
+    clock = robot.clock
+    i = arm.joint_names.index(probe)
+    cmd = np.zeros(len(arm.joint_names))
+    cmd[i] = 0.5
+    feed(arm, clock, cmd, 0.3)
+    assert abs(arm.velocities()[i]) > 0.4
+    arm.stop()
+    arm.stop()  # idempotent
+    clock.sleep(robot.profile.control.tick)
+    assert abs(arm.velocities()[i]) < 0.05
+    q = arm.positions()[i]
+    clock.sleep(0.3)
+    assert arm.positions()[i] == pytest.approx(q, abs=0.005)
+
+
+def test_watchdog_zeroes_velocity_when_commands_stop(robot):
+    arm, probe = probe_arm(robot)
+    clock = robot.clock
+    i = arm.joint_names.index(probe)
+    cmd = np.zeros(len(arm.joint_names))
+    cmd[i] = 0.5
+    arm.command_velocities(cmd)
+    q0 = arm.positions()[i]
+    clock.sleep(1.0)  # no further command: the watchdog must fire after its timeout
+    moved = arm.positions()[i] - q0
+    timeout = robot.profile.control.watchdog_timeout
+    assert 0.5 * timeout * 0.5 < moved < 0.5 * (timeout + 0.05)
+    assert abs(arm.velocities()[i]) < 0.02
+
+
+def _bad_commands(arm, probe: str) -> list:
+    n = len(arm.joint_names)
+    return [[math.nan] + [0.0] * (n - 1), [0.0, math.inf] + [0.0] * (n - 2), [0.1, 0.1] if n != 2 else [0.1],
+            {probe: 0.1, "NoSuchJoint": 0.2}, "fast"]
+
+
+@pytest.mark.parametrize("case", range(5))
+def test_bad_commands_are_rejected_and_arm_holds(robot, case):
+    arm, probe = probe_arm(robot)
+    clock = robot.clock
+    bad = _bad_commands(arm, probe)[case]
+    i = arm.joint_names.index(probe)
+    cmd = np.zeros(len(arm.joint_names))
+    cmd[i] = 0.5
+    feed(arm, clock, cmd, 0.2)
+    with pytest.raises(CommandError) as e:
+        arm.command_velocities(bad)
+    assert arm.name in str(e.value)
+    clock.sleep(0.02)
+    q = arm.positions()[i]
+    clock.sleep(0.3)
+    assert arm.positions()[i] == pytest.approx(q, abs=0.005)
+
+
+def test_mapping_command_moves_only_named_joints(robot):
+    arm, probe = probe_arm(robot)
+    clock = robot.clock
+    q0 = arm.positions()
+    feed(arm, clock, {probe: 0.3}, 0.3)
+    dq = arm.positions() - q0
+    i = arm.joint_names.index(probe)
+    assert dq[i] > 0.05
+    assert np.all(np.abs(np.delete(dq, i)) < 0.01)
+
+
+# ------------------------------------------------------------------- head
+def test_head_reaches_clamped_targets_and_rejects_nan(robot):
+    if not robot.heads:
+        pytest.skip("the profile has no head")
+    head, clock = robot.head, robot.clock
+    first, second = head.joint_names[:2]
+    applied = head.set_targets({first: -0.3, second: 5.0}, speed=0.8)
+    assert applied[1] == pytest.approx(head.limits.upper[1])
+    clock.sleep(2.0)
+    q = head.state().position
+    assert q[0] == pytest.approx(-0.3, abs=0.02)
+    assert q[1] == pytest.approx(head.limits.upper[1], abs=0.02)
+    with pytest.raises(CommandError):
+        head.set_targets([math.nan] + [0.0] * (len(head.joint_names) - 1))
+    with pytest.raises(CommandError):
+        head.set_targets({"NoSuchJoint": 0.1})
+
+
+# ---------------------------------------------------------------- gripper
+def test_gripper_opens_closes_and_holds_nothing_in_air(robot):
+    arm, _ = probe_arm(robot)
+    hand, clock = robot.gripper(robot.profile.hand_of(arm.name)), robot.clock
+    hand.close()
+    clock.sleep(1.5)
+    assert hand.aperture() == pytest.approx(0.0, abs=0.05)
+    assert not hand.is_holding()
+    hand.open()
+    clock.sleep(1.5)
+    assert hand.aperture() == pytest.approx(1.0, abs=0.05)
+    hand.set_aperture(0.4)
+    clock.sleep(1.5)
+    assert hand.aperture() == pytest.approx(0.4, abs=0.05)
+    with pytest.raises(CommandError):
+        hand.set_aperture(math.nan)
+    assert hand.target() == pytest.approx(0.4)

@@ -102,7 +102,7 @@ def test_rotation_about_line_keeps_the_line():
 
 
 def test_the_screw_axis_of_a_held_hands_motion_is_the_line_it_turned_about():
-    from apps.door_opening.app import _screw_axis
+    from apps.door_opening.skills.held import screw_axis as _screw_axis
 
     n, c = np.array([0.1, -0.2, 0.97]), np.array([0.55, -0.12, 0.48])
     n /= np.linalg.norm(n)
@@ -326,30 +326,33 @@ class _Arm:
 
 
 def _app_with(arm: _Arm) -> SimpleNamespace:
+    """A context with just what ``back_driven`` reads: the arm, its QP's joint ranges, the configuration."""
     wbc = SimpleNamespace(joint_range=lambda j: (-1.0, 1.0))
-    return SimpleNamespace(arm=arm, cfg=DoorAppConfig(), _loop=lambda: SimpleNamespace(wbc=wbc))
+    return SimpleNamespace(arm=SimpleNamespace(chain=arm, loop=SimpleNamespace(wbc=wbc)), cfg=DoorAppConfig())
 
 
 def test_a_joint_is_back_driven_when_it_runs_against_its_command_toward_a_near_limit():
+    from apps.door_opening.skills.moves import back_driven
+
     cmd = SimpleNamespace(joint_names=("A", "B"), velocities=np.array([-0.99, 0.5]))
     ticks = DoorAppConfig().backdrive_ticks
     # A, commanded down, runs up 0.1 rad from its upper limit: back-driven from the ticks'th tick on
     app, against = _app_with(_Arm([0.9, 0.0], [0.4, 0.5])), {}
-    seen = [DoorOpeningApp._back_driven(app, cmd, against, 0.35) for _ in range(ticks)]
+    seen = [back_driven(app, cmd, against, 0.35) for _ in range(ticks)]
     assert seen == [""] * (ticks - 1) + ["A"]
     # the same, far from the limit it runs toward: harmless to its limits
     app, against = _app_with(_Arm([-0.5, 0.0], [0.4, 0.5])), {}
-    assert all(DoorOpeningApp._back_driven(app, cmd, against, 0.35) == "" for _ in range(ticks + 2))
+    assert all(back_driven(app, cmd, against, 0.35) == "" for _ in range(ticks + 2))
     # running with its command, or too slowly against it: not back-driven; a break restarts the count
     app, against = _app_with(_Arm([0.9, 0.9], [-0.5, 0.05])), {}
-    assert all(DoorOpeningApp._back_driven(app, cmd, against, 0.35) == "" for _ in range(ticks + 2))
+    assert all(back_driven(app, cmd, against, 0.35) == "" for _ in range(ticks + 2))
     arm = _Arm([0.9, 0.0], [0.4, 0.5])
     app, against = _app_with(arm), {}
-    DoorOpeningApp._back_driven(app, cmd, against, 0.35)
+    back_driven(app, cmd, against, 0.35)
     arm.v = [0.0, 0.5]
-    DoorOpeningApp._back_driven(app, cmd, against, 0.35)
+    back_driven(app, cmd, against, 0.35)
     arm.v = [0.4, 0.5]
-    assert [DoorOpeningApp._back_driven(app, cmd, against, 0.35) for _ in range(ticks)][-1] == "A"
+    assert [back_driven(app, cmd, against, 0.35) for _ in range(ticks)][-1] == "A"
 
 
 def test_after_the_retract_the_head_looks_at_the_swung_panel_before_it_measures_the_door_again():

@@ -63,6 +63,7 @@ class DoorAppConfig:
     grasp_press: float = 0.006  # m past the grasp pose while closing (2017 moved 2 cm toward the door)
     holding_min_aperture: float = 0.08  # a hand that closes below this holds nothing
     grasp_retries: int = 2
+    turn_retries: int = 1  # the lever turned again where the door did not move and it had turned short
     # 7. unlatch
     turn_angle: float = 50 * DEG  # handles unlatch at 25-45 deg; most stop at ~60 deg
     turn_time_s: float = 1.5

@@ -1,0 +1,29 @@
+"""approach: plan the whole task by IK, then the arm to the plan's pre-grasp. Done when the QP reaches it."""
+
+from __future__ import annotations
+
+from romeo_sdk.control.posture import drive_to
+
+from .. import context as cx
+from ..context import DoorContext
+from ..episode import PhaseError
+from ..machine import Outcome, Phase
+from ..skills import hand, moves, plan
+
+
+class Approach(Phase):
+    name = "approach"
+
+    def execute(self, ctx: DoorContext) -> Outcome:
+        planned = plan.plan(ctx)
+        hand.open_hand(ctx, ctx.arm.grip_spec.preshape_aperture)
+        # joint space to the planned pre-grasp configuration (the hand stays 10 cm off the door),
+        # then the QP, attracted to the planned grasp configuration, for the last few cm
+        if not drive_to(ctx.arm.chain, ctx.clock, ctx.q_plan[0], timeout=5.0, tolerance=0.02):
+            raise PhaseError("the arm did not reach the planned pre-grasp configuration")
+        cx.tick(ctx)
+        loop = cx.loop(ctx)
+        loop.sync()
+        loop.wbc.reset_posture(ctx.q_plan[min(2, len(ctx.q_plan) - 1)])
+        moves.move(ctx, plan.pregrasp_pose(ctx, ctx.door), "pre-grasp pose", tol_pos=0.01)
+        return Outcome(planned)

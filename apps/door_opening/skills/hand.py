@@ -1,0 +1,43 @@
+"""The hand: whether it holds, opening it, closing it to a fist (whose box the panel checks use)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..context import DoorContext
+from ..episode import PhaseError
+
+
+def holding(ctx: DoorContext) -> bool:
+    return ctx.arm.hand.aperture() > ctx.cfg.holding_min_aperture
+
+
+def check_grasp(ctx: DoorContext) -> None:
+    if not holding(ctx):
+        ctx.arm.chain.stop()
+        raise PhaseError(f"grasp lost: the hand closed to {ctx.arm.hand.aperture():.2f} "
+                          f"(holding needs > {ctx.cfg.holding_min_aperture})", retry=True)
+
+
+def open_hand(ctx: DoorContext, aperture: float) -> None:
+    ctx.arm.hand.set_aperture(aperture)
+    ctx.fist = ctx.off_grip = False
+
+
+def close_fist(ctx: DoorContext, wait: bool = False, off_grip: bool = False) -> None:
+    """Close the empty hand: its curled fingers (``fist_box``) reach less far than the pre-shape's.
+
+    ``off_grip``: the panel checks also keep the fist off the grip from now on.
+    """
+    ctx.arm.hand.set_aperture(0.0)
+    ctx.fist, ctx.off_grip = True, off_grip
+    if wait:
+        t_end = ctx.clock.now() + 1.5
+        while ctx.arm.hand.aperture() > 0.05 and ctx.clock.now() < t_end:
+            ctx.clock.sleep(0.05)
+
+
+def fist_corners(ctx: DoorContext) -> np.ndarray:
+    """The eight corners of the closed hand's ``fist_box``, in the tip frame."""
+    lo, hi = (np.asarray(c, float) for c in ctx.arm.grip_spec.fist_box)
+    return np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])

@@ -1,0 +1,197 @@
+"""The held lever: turning it at a speed about its axis, and letting it back once the latch is clear."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from romeo_sdk.geometry import pose_error, so3_log
+
+from .. import context as cx
+from ..context import DoorContext
+from ..episode import PhaseError
+from ..geometry import rotation_about_line
+from . import hand, moves
+
+
+def rotate_held(ctx: DoorContext, axis: np.ndarray, point: np.ndarray, angle: float, T0: np.ndarray, duration: float,
+                 yield_room: float = 0.0) -> tuple[float, str]:
+    """Rotate the held hand by ``angle`` (> 0) about the line (``axis``, ``point``), at a speed, not along a path.
+
+    Each tick asks the QP for one tick of the rotation's twist from where
+    the hand is measured, and progress is the hand's measured rotation
+    since ``T0``. A path fixed at the start (the hand goal at each angle)
+    puts every millimetre the perceived axis is off into the goal; through
+    the rigid grasp the lever holds the hand on its true arc, the QP chases
+    the difference at full speed, and the weakest wrist joint saturates and
+    is driven back (eval door 13: the wrist roll at its 2.2 N m from 24 deg
+    of turn on, the hand 30 mm behind). A twist does not accumulate the
+    error, but through a held lever any velocity the lever cannot follow is
+    still fought out between the servos (eval door 2: the wrist roll
+    driven backward at 28 deg). So once the hand has turned
+    ``turn_refine_from``, the line is re-estimated from the hand's own
+    measured motion (the screw axis of ``T0`` to now), which is the true
+    axis wherever the grasp holds.
+
+    Ends at ``angle`` (within ``turn_tolerance``), or when the hand has not
+    gained ``turn_progress`` in ``turn_stall_s``, or after
+    ``turn_timeout_share`` times ``duration``, or (``yield_room`` > 0) where
+    a joint is driven against its command toward a limit that near
+    (``_back_driven``). Returns the angle made and why it ended short ("").
+    """
+    cfg, loop = ctx.cfg, cx.loop(ctx)
+    n0 = np.asarray(axis, float) / np.linalg.norm(axis)
+    n, c = n0.copy(), np.asarray(point, float).copy()
+    rate = angle / duration
+    t0 = ctx.clock.now()
+    turned, best, best_t, why = 0.0, 0.0, t0, ""
+    against: dict[str, int] = {}
+    # a joint past its bound stays there, no further: brought back at the QP's return speed
+    # while the lever holds the hand, it is fought back by the rest of the arm (eval door 168:
+    # the wrist pitch held there, the wrist roll driven backward, the turn stalled at 15 deg)
+    return_speed, loop.wbc.config.return_speed = loop.wbc.config.return_speed, 0.0
+    try:
+        while True:
+            T_now = loop.sync()
+            w_rel = so3_log(T_now[:3, :3] @ T0[:3, :3].T)
+            turned = float(w_rel @ n0)
+            left = angle - turned
+            if left < cfg.turn_tolerance:
+                break
+            now = ctx.clock.now()
+            if turned > best + cfg.turn_progress:
+                best, best_t = turned, now
+            if now - best_t > cfg.turn_stall_s:
+                why = f"stalled after {now - t0:.1f} s"
+                break
+            if now - t0 > cfg.turn_timeout_share * duration:
+                why = f"timed out after {now - t0:.1f} s"
+                break
+            if turned >= cfg.turn_refine_from:
+                n, c = screw_axis(T0, T_now, n0, c)
+            t = now - t0
+            # a short ramp up, and a slow-down over the last few degrees (turn_gain per s)
+            w = n * min(rate * min(1.0, 0.1 + t / cfg.turn_ramp_s), cfg.turn_gain * left)
+            res = loop.wbc.step_twist(np.concatenate([np.cross(w, T_now[:3, 3] - c), w]))
+            if not res.ok:
+                ctx.arm.chain.stop()
+                raise PhaseError(f"the QP refused the turn: {res.reason}")
+            loop.send(res)
+            cx.tick(ctx)
+            hand.check_grasp(ctx)
+            if yield_room > 0 and moves.back_driven(ctx, res, against, yield_room):
+                why = "a joint was driven back toward its limit"
+                break
+    finally:
+        loop.wbc.config.return_speed = return_speed
+        ctx.arm.chain.stop()
+    return turned, why
+
+
+def turn_lever(ctx: DoorContext, angle: float, T0: np.ndarray) -> float:
+    """Turn the held lever down by ``angle`` about its axis (see ``_rotate_held``); raises if it stalls short."""
+    d = ctx.door
+    turned, why = rotate_held(ctx, d.normal * d.turn_sign(), d.axis_point, angle, T0, ctx.cfg.turn_time_s)
+    if why and turned < ctx.cfg.turn_check_share * angle:
+        raise PhaseError(f"the lever turned only {math.degrees(turned):.0f} of {math.degrees(angle):.0f} deg "
+                         f"({why})", retry=True)
+    return turned
+
+
+def unturn(ctx: DoorContext, door_angle: float, leave: float | None = None) -> None:
+    """The latch is clear: let the lever back toward rest, so the wrist has its range for the pull.
+
+    It goes back as far as ``_unturn_reach`` finds room for, and stops early
+    where a joint is driven against its command (``_back_driven``): the
+    pull then starts with the lever partly turned, which costs reach, not
+    safety. ``leave``: how far short of rest the lever stays (``unturn_short``
+    by default); a second call lets it back further from where the first
+    left it.
+    """
+    d = ctx.door
+    S = d.swing(door_angle, ctx.hinge_radius)
+    axis_n, axis_p = S[:3, :3] @ d.normal, S[:3, :3] @ d.axis_point + S[:3, 3]
+    T0 = cx.loop(ctx).sync()
+    before = ctx.unturned_by
+    leave = ctx.cfg.unturn_short if leave is None else leave
+    want = -d.turn_sign() * max(0.0, ctx.turned - before - leave)
+    back, q_end = unturn_reach(ctx, axis_n, axis_p, want, T0)
+    if abs(back) < 1e-6:
+        return
+    # the posture that draws the QP is the arc's end for the turned hand: toward the walk's last
+    # configuration instead, or it drags the wrist to the far end of its range on the way back
+    loop = cx.loop(ctx)
+    loop.wbc.reset_posture(q_end)
+    loop.wbc.set_posture_weight(ctx.cfg.arc_posture_weight)
+    made, _ = rotate_held(ctx, axis_n * math.copysign(1.0, back), axis_p, abs(back), T0,
+                                ctx.cfg.turn_time_s * 0.6 * abs(back) / max(abs(want), 1e-9),
+                                yield_room=ctx.cfg.backdrive_room)
+    ctx.unturned_by = before + max(0.0, made)
+
+
+def unturn_reach(ctx: DoorContext, axis_n: np.ndarray, axis_p: np.ndarray, want: float, T0: np.ndarray
+                  ) -> tuple[float, dict[str, float]]:
+    """How much of the unturn ``want`` (rad) the arm makes with every joint ``unturn_joint_room`` clear.
+
+    The IK walks the lever back in 5 deg steps from the arm's configuration,
+    so it stays on the branch the QP starts on; a step that needs a joint
+    nearer its limit than the room ends the walk. A held lever leaves the
+    wrist no slack: a joint the walk took to its limit, the QP would hold
+    there against the lever and the door. Returns the angle made, with its
+    configuration (the QP's posture for the way back).
+    """
+    ik, joints = ctx.ik, ctx.arm.chain.joint_names
+    tip = cx.loop(ctx).wbc.arm.tip_frame
+    q0 = cx.arm_q(ctx)
+    room = ctx.cfg.unturn_joint_room
+    saved = dict(ik.bounds)
+    lo_hi = ik.limits(joints)
+    for j in joints:  # a joint already inside the room may stay where it is, no further
+        lo, hi = lo_hi[j]
+        a, b = min(q0[j], lo + room), max(q0[j], hi - room)
+        if j in saved:
+            a, b = max(a, saved[j][0]), min(b, saved[j][1])
+        ik.bounds[j] = (a, max(a, b))
+    try:
+        ik.set(q0)
+        steps = max(1, math.ceil(abs(want) / math.radians(5)))
+        done, q_done = 0.0, q0
+        for k in range(1, steps + 1):
+            a = want * k / steps
+            T = rotation_about_line(axis_n, axis_p, a) @ T0
+            ik.reach(tip, joints, T, rot_weight=1.0, iterations=100)
+            pe, oe = pose_error(ik.T_base(tip), T)
+            if pe > 0.004 or oe > math.radians(3):
+                break
+            done, q_done = a, ik.positions(joints)
+    finally:
+        ik.bounds.clear()
+        ik.bounds.update(saved)
+    return done, q_done
+
+
+def latched_why(ctx: DoorContext) -> str:
+    if ctx.turn_plan < ctx.cfg.turn_angle - 1e-9:
+        return (f"still latched or locked (the lever could be turned only {math.degrees(ctx.turn_plan):.0f} "
+                f"of {math.degrees(ctx.cfg.turn_angle):.0f} deg: the rest is out of the arm's reach)")
+    return "still latched or locked"
+
+
+def screw_axis(T0: np.ndarray, T1: np.ndarray, n_prior: np.ndarray, c_prior: np.ndarray
+                ) -> tuple[np.ndarray, np.ndarray]:
+    """The line a rigid motion from ``T0`` to ``T1`` turns about: its direction and the point nearest ``c_prior``.
+
+    For a pure rotation, ``(I - R) c = p1 - R p0`` holds for every point ``c``
+    of the axis; least squares gives the one nearest the origin, moved along
+    the axis to the one nearest the prior. The direction keeps the sign of
+    ``n_prior``.
+    """
+    R = T1[:3, :3] @ T0[:3, :3].T
+    w = so3_log(R)
+    th = float(np.linalg.norm(w))
+    if th < 1e-6:
+        return n_prior, c_prior
+    n = w / th * (1.0 if w @ n_prior >= 0 else -1.0)
+    c = np.linalg.lstsq(np.eye(3) - R, T1[:3, 3] - R @ T0[:3, 3], rcond=None)[0]
+    return n, c + n * float(n @ (c_prior - c))

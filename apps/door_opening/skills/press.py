@@ -1,0 +1,116 @@
+"""Closing by pressing: where the open door's handle is out of reach, the fist presses the panel shut."""
+
+from __future__ import annotations
+
+import itertools
+import math
+
+import numpy as np
+
+from romeo_sdk.geometry import make_T, pose_error
+
+from .. import context as cx
+from ..context import DoorContext
+from ..door_meter import DoorAngleMeter
+from ..episode import PhaseError
+from . import arms, hand, moves, sense, ways
+
+
+def can_press(ctx: DoorContext) -> bool:
+    return bool(ctx.cfg.press_points) and ctx.arm.grip_spec.fist_box is not None
+
+
+def press_pose(ctx: DoorContext, angle: float, depth: float) -> np.ndarray:
+    """Tip pose with the fist's foremost point ``depth`` m inside the panel swung to ``angle``."""
+    R, P, front = ctx.press
+    d = ctx.closed_door
+    return d.swing(angle, ctx.hinge_radius) @ make_T(R, P + d.normal * (front - depth))
+
+
+def plan_press(ctx: DoorContext, angle: float) -> str:
+    """A panel point and hand orientation from which the fist reaches the open panel and follows it shut.
+
+    Like the grasp plan, each candidate is an IK walk over the whole task:
+    off the panel, on it, half way shut, shut. The handle itself is not
+    needed, so the point can sit nearer the hinge, where the open panel
+    has come less far toward the body.
+    """
+    cfg, d = ctx.cfg, ctx.closed_door
+    corners = hand.fist_corners(ctx)
+    tip, joints = cx.loop(ctx).wbc.arm.tip_frame, ctx.arm.chain.joint_names
+    start = {**cx.arm_q(ctx), **arms.posture(ctx, "ready")}
+    seeds = [start] + [{**start, **q} for q in arms.seed_postures(ctx)]
+    up = d.door_up()
+    best = None
+    yaws = tuple(ctx.arm.yaw_sign * y for y in cfg.press_yaws)
+    for (u, h), tilt, yaw, seed in itertools.product(cfg.press_points, cfg.press_tilts, yaws, seeds):
+        R = d.grasp_pose(0.0, tilt, np.zeros(3), yaw)[:3, :3]
+        P = d.axis_point + d.toward_hinge * u + up * h
+        front = float(np.max(corners @ R.T @ -d.normal))  # the fist's reach past the tip, into the door
+        ctx.press = (R, P, front)
+        poses = [press_pose(ctx, angle, -cfg.press_back), press_pose(ctx, angle, 0.0),
+                 press_pose(ctx, 0.5 * angle, cfg.press_depth), press_pose(ctx, 0.0, cfg.press_depth)]
+        ctx.ik.set(seed)
+        sols = []
+        for T in poses:
+            ctx.ik.reach(tip, joints, T, rot_weight=1.0, iterations=150)
+            pe, oe = pose_error(ctx.ik.T_base(tip), T)
+            if pe > 0.004 or oe > math.radians(3):
+                break
+            sols.append(ctx.ik.positions(joints))
+        if best is None or len(sols) > len(best[0]):
+            best = (sols, (R, P, front), (u, h, tilt, yaw))
+        if len(sols) == len(poses):
+            break
+    sols, ctx.press, (u, h, tilt, yaw) = best
+    if len(sols) < 4:
+        ctx.press = None
+        raise PhaseError(f"the fist cannot press the open panel shut either (best: {len(sols)} of 4 poses)")
+    ctx.q_press = sols
+    return (f"the fist presses the panel {100 * u:.0f} cm toward the hinge, {100 * abs(h):.0f} cm "
+            f"{'below' if h < 0 else 'above'} the handle (tilt {math.degrees(tilt):.0f} deg, "
+            f"yaw {math.degrees(yaw):.0f} deg)")
+
+
+def approach_press(ctx: DoorContext, angle: float) -> str:
+    plan = plan_press(ctx, angle)
+    hand.close_fist(ctx, wait=True)  # nothing of the hand reaches further toward the panel
+    ways.drive_clear(ctx, ctx.q_press[0], "the fist off the open panel")
+    moves.ik_move(ctx, press_pose(ctx, angle, -ctx.cfg.press_back), "the fist off the open panel")
+    return plan
+
+
+def press_shut(ctx: DoorContext) -> str:
+    """The fist onto the panel, then along its arc until the door is shut (the bolt snaps in by itself).
+
+    The path runs only while the fist keeps up with it, so a panel that
+    does not give (a door blocked behind) stops the press; it never shoves.
+    """
+    cfg = ctx.cfg
+    a0 = ctx.door_angle or 0.0
+    T_off, T_on = press_pose(ctx, a0, -cfg.press_back), press_pose(ctx, a0, 0.0)
+
+    def onto(s: float, T: float = cfg.press_back / 0.05) -> np.ndarray:
+        G = T_on.copy()
+        G[:3, 3] = T_off[:3, 3] + (T_on[:3, 3] - T_off[:3, 3]) * min(1.0, s / T)
+        return G
+
+    def nothing() -> None:
+        return None
+
+    moves.follow(ctx, onto, cfg.press_back / 0.05, nothing, patient=True)
+    duration = max(a0, 0.05) / cfg.press_speed
+    stopped = ""
+    try:
+        moves.follow(ctx, lambda s: press_pose(ctx, a0 * (1.0 - min(1.0, s / duration)), cfg.press_depth),
+                     duration, nothing, patient=True, keep_up=cfg.press_keep_up, max_lag=cfg.press_max_lag)
+    except PhaseError as e:  # the door stopped the fist: shut (on its frame), or blocked
+        stopped = e.reason
+    ctx.arm.chain.stop()
+    ctx.clock.sleep(cfg.settle_s)
+    angle = sense.read_door(ctx, DoorAngleMeter(ctx.closed_door))
+    if angle > 0.03:
+        raise PhaseError(f"the door stopped at {math.degrees(angle):.1f} deg under the fist"
+                         + (f" ({stopped})" if stopped else ""))
+    return f"door at {math.degrees(angle):.1f} deg, pressed shut" + (f" (the fist then held: {stopped})"
+                                                                      if stopped else "")

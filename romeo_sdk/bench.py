@@ -60,6 +60,7 @@ def _control_loop(robot, seconds: float, camera_hz: float | None) -> float:
 
 
 def run_bench(args: argparse.Namespace) -> int:
+    from romeo_sdk.control.aim import head_toward
     from romeo_sdk.control.posture import drive_to
     from romeo_sdk.registry import open_robot
     from romeo_sdk.world.door_spec import DoorSpec
@@ -70,7 +71,9 @@ def run_bench(args: argparse.Namespace) -> int:
         prof = robot.profile
         spec_arm = prof.arm_on(spec.robot.shoulder)  # the arm the door's placement is for
         arm = robot.arms[spec_arm.name]
-        robot.head.set_targets(prof.posture(spec_arm.posture_name("look_door"), robot.head.joint_names), speed=0.6)
+        gt = robot.ground_truth
+        if gt is not None:  # the camera on the handle, as an app looking at the door would have it
+            robot.head.set_targets(head_toward(robot, gt.T_base_handle()[:3, 3]), speed=0.6)
         drive_to(arm, robot.clock, prof.posture(spec_arm.posture_name("ready"), arm.joint_names), timeout=2.5)
         robot.clock.sleep(0.5)
         frame = robot.camera.read()

@@ -71,16 +71,16 @@ class DoorView:
 
 
 def look_view(spec, seed: int = 0, head_offset: float = 0.0) -> DoorView:
-    """The camera's view of ``spec`` from its look posture in PyBullet, each head joint off by ``head_offset``."""
+    """The camera's view of ``spec`` in PyBullet, aimed at the handle with each head joint off by ``head_offset``."""
+    from romeo_sdk.control.aim import head_toward
     from romeo_sdk.geometry import inv_T
     from romeo_sdk.perception.localizer import LocalizerConfig
     from romeo_sdk.perception.plane import sample_points
     from romeo_sdk.registry import open_robot
 
     with open_robot("pybullet", world=spec, seed=seed) as robot:
-        prof, head = robot.profile, robot.head
-        look = prof.posture(prof.arm_on(spec.robot.shoulder).posture_name("look_door"), head.joint_names)
-        head.set_targets({k: v + head_offset for k, v in look.items()}, speed=0.5)
+        look = head_toward(robot, robot.ground_truth.T_base_handle()[:3, 3])
+        robot.head.set_targets({k: v + head_offset for k, v in look.items()}, speed=0.5)
         robot.clock.sleep(1.0)
         frame = robot.camera.read()
         T_cam_handle = inv_T(frame.T_base_camera) @ robot.ground_truth.T_base_handle()

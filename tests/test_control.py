@@ -329,14 +329,16 @@ def test_bench_control_cli_writes_figures(tmp_path):
 
 def test_wrist_marker_gives_the_hand_pose():
     """The marker plate renders on the hand, is detected, and its depth-refined pose matches the truth."""
+    from romeo_sdk.control.aim import head_toward
     from romeo_sdk.geometry import inv_T
     from romeo_sdk.perception.marker import MarkerDetector, T_frame_marker
 
     spec = DoorSpec.random(1)
     spec.robot = RobotPlacement(forward=0.38, lateral=0.0, yaw=0.0)  # straight ahead: hand and door in view
     with open_robot("pybullet", world=spec, seed=0) as r:
-        r.head.set_targets(r.profile.posture("look_door", r.head.joint_names), speed=0.5)
         drive_to(r.right_arm, r.clock, r.profile.posture("ready", r.right_arm.joint_names), timeout=2.5)
+        r.head.set_targets(head_toward(r, r.ground_truth.T_base_hand("right_arm")[:3, 3]), speed=0.5)
+        r.clock.sleep(1.0)
         r.clock.sleep(0.3)
         frame = r.camera.read()
         ms = r.profile.markers["wrist"]

@@ -47,7 +47,8 @@ def across(spec: DoorSpec) -> DoorSpec:
     return spec.validate()
 
 
-RIGHT = DoorAppConfig(arm="right_arm")
+ROMEO = DoorAppConfig.for_robot("romeo")
+RIGHT = ROMEO.with_overrides({"arm": "right_arm"})
 
 
 def left_door() -> DoorSpec:
@@ -257,7 +258,7 @@ def test_a_lever_the_arm_cannot_turn_at_all_is_refused_before_the_arm_moves():
     spec = across(eval_draw(28))
     with open_robot("pybullet", world=spec, seed=int(spec.seed)) as robot:
         q0 = robot.right_arm.state().position
-        res = DoorOpeningApp(robot, replace(RIGHT, plan_flipped_tilts=())).run()
+        res = DoorOpeningApp(robot, RIGHT.with_overrides({"plan.flipped_tilts": []})).run()
         assert res.failed_phase == "approach" and "can turn the lever" in res.failure_reason, res.one_line()
         # the arm never set off for the door (an approach moves joints by a radian; this is the abort's settling)
         assert np.max(np.abs(robot.right_arm.state().position - q0)) < 0.05
@@ -280,7 +281,7 @@ def test_a_door_that_moved_but_outran_the_hand_is_not_reported_as_latched():
 def test_a_lever_too_close_to_the_door_for_the_usual_hand_opens_with_the_hand_turned_over():
     spec = door_for(0, 183, [])  # door 183 of ``romeo eval door --seed 0``: stand-off 4.0 cm, hinge left
     assert spec.handle.standoff < 0.045 and spec.hinge_side == "left"
-    usual_only = DoorAppConfig(plan_flipped_tilts=())
+    usual_only = ROMEO.with_overrides({"plan.flipped_tilts": []})
     with open_robot("pybullet", world=spec, seed=int(spec.seed)) as robot:
         res = DoorOpeningApp(robot, usual_only).run()  # its fingers would meet the door, or miss the grip
         assert res.failed_phase == "approach" and "no hand orientation" in res.failure_reason, res.one_line()
@@ -328,14 +329,14 @@ class _Arm:
 def _app_with(arm: _Arm) -> SimpleNamespace:
     """A context with just what ``back_driven`` reads: the arm, its QP's joint ranges, the configuration."""
     wbc = SimpleNamespace(joint_range=lambda j: (-1.0, 1.0))
-    return SimpleNamespace(arm=SimpleNamespace(chain=arm, loop=SimpleNamespace(wbc=wbc)), cfg=DoorAppConfig())
+    return SimpleNamespace(arm=SimpleNamespace(chain=arm, loop=SimpleNamespace(wbc=wbc)), cfg=ROMEO)
 
 
 def test_a_joint_is_back_driven_when_it_runs_against_its_command_toward_a_near_limit():
     from apps.door_opening.skills.moves import back_driven
 
     cmd = SimpleNamespace(joint_names=("A", "B"), velocities=np.array([-0.99, 0.5]))
-    ticks = DoorAppConfig().backdrive_ticks
+    ticks = ROMEO.backdrive.ticks
     # A, commanded down, runs up 0.1 rad from its upper limit: back-driven from the ticks'th tick on
     app, against = _app_with(_Arm([0.9, 0.0], [0.4, 0.5])), {}
     seen = [back_driven(app, cmd, against, 0.35) for _ in range(ticks)]

@@ -52,15 +52,12 @@ def test_the_left_hands_data_is_the_right_hands_with_z_negated_and_its_postures_
     lo, hi = np.asarray(r.fist_box) * Z
     assert np.allclose(np.minimum(lo, hi), left.fist_box[0]) and np.allclose(np.maximum(lo, hi), left.fist_box[1])
     arm_r, arm_l = PROFILE.arms["right_arm"], PROFILE.arms["left_arm"]
-    for role in ("ready", "ready_elbow_out"):
+    for role in ("ready",):
         pr, pl = PROFILE.postures[arm_r.posture_name(role)], PROFILE.postures[arm_l.posture_name(role)]
         for jr, jl, s in zip(arm_r.joints, arm_l.joints, SIGNS, strict=True):
             assert (jr in pr) == (jl in pl), (role, jr)
             if jr in pr:
                 assert pl[jl] == pytest.approx(s * pr[jr]), (role, jl)
-    look_r = PROFILE.postures[arm_r.posture_name("look_door")]
-    look_l = PROFILE.postures[arm_l.posture_name("look_door")]
-    assert look_l["NeckYaw"] == -look_r["NeckYaw"] and look_l["NeckPitch"] == look_r["NeckPitch"]
 
 
 def test_each_arm_keeps_its_own_links_clear_and_the_judge_checks_both():

@@ -31,13 +31,13 @@ class DoorOpeningApp:
     def __init__(self, robot: Robot, config: DoorAppConfig | None = None, on_phase: PhaseHook | None = None,
                  before_phase: Callable[[str], None] | None = None, on_tick: Callable[[str], None] | None = None
                  ) -> None:
-        cfg = config or DoorAppConfig()
+        cfg = (config or DoorAppConfig.for_robot(robot.profile.name)).checked()
         arm, grasp = arm_in_use(robot, cfg, cfg.arm or next(iter(robot.profile.arms)))
         self.ctx = DoorContext(
             robot=robot, cfg=cfg, clock=robot.clock, camera=next(iter(robot.cameras.values())),
             head=next(iter(robot.heads.values()), None), localizer=make_localizer("ours", **cfg.perception),
-            ik=KinematicIK(robot.model, margin=cfg.plan_margin), arm=arm, grasp=grasp,
-            on_phase=on_phase, on_tick=on_tick, hinge_radius=cfg.hinge_radius_guess, turn_plan=cfg.turn_angle)
+            ik=KinematicIK(robot.model, margin=cfg.plan.margin), arm=arm, grasp=grasp,
+            on_phase=on_phase, on_tick=on_tick, hinge_radius=cfg.pull.hinge_radius_guess, turn_plan=cfg.turn.angle)
         self.before_phase = before_phase  # --step: wait for a key press
 
     @property

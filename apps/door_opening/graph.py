@@ -23,15 +23,15 @@ ABORT = "abort"
 def _lever_turned_short(ctx) -> bool:
     """The lever may not have reached its unlock angle: worth turning again. One that was turned all
     the way, on a door that still does not move, is locked."""
-    return ctx.turned < ctx.turn_plan - ctx.cfg.turn_agree
+    return ctx.turned < ctx.turn_plan - ctx.cfg.turn.agree
 
 
 def _grasp_budget(cfg) -> int:
-    return cfg.grasp_retries
+    return cfg.grasp.retries
 
 
 def _turn_budget(cfg) -> int:
-    return cfg.turn_retries
+    return cfg.turn.retries
 
 
 _REGRASP = Retry("over", "grasp", _grasp_budget, before=ways.let_go)

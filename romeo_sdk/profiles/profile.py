@@ -68,9 +68,9 @@ class ArmSpec:
     either arm picks the one on the side a task lies (the door app: the arm on
     the hinge side, so the arc of a door opened toward the robot runs away
     from the body). ``hand`` and ``marker`` name the gripper and the wrist
-    marker of this arm; ``postures`` maps a role an app asks for ("ready",
-    "look_door", ...) to this arm's own posture of that role, since the
-    profile's postures are written for one arm. The self-collision lists are
+    marker of this arm; ``postures`` maps a role ("ready", ...) to this
+    arm's own posture of that role, since the profile's postures are written
+    for one arm (an app's own postures live in the app's configuration). The self-collision lists are
     this arm's links and what they must keep clear of (the body, the other arm).
     """
 

@@ -17,7 +17,7 @@ def abort(ctx: DoorContext, reason: str) -> None:
     ctx.arm.chain.stop()
     try:
         hand.open_hand(ctx, ctx.arm.grip_spec.preshape_aperture)
-        ctx.clock.sleep(0.6)
+        ctx.clock.sleep(ctx.cfg.retract.let_go_s)
         if ctx.door is not None and ctx.arm.loop is not None:
             try:
                 ways.back_off(ctx)
@@ -29,8 +29,9 @@ def abort(ctx: DoorContext, reason: str) -> None:
         if ctx.door is not None:
             ways.to_rest(ctx)
         else:
-            drive_to(ctx.arm.chain, ctx.clock, arms.posture(ctx, "rest"), timeout=ctx.cfg.rest_timeout_s,
-                     tolerance=ctx.cfg.rest_tolerance)
+            rc = ctx.cfg.retract
+            drive_to(ctx.arm.chain, ctx.clock, arms.posture(ctx, "rest"), timeout=rc.rest_timeout_s,
+                     tolerance=rc.rest_tolerance)
     except (PhaseError, RomeoError) as e:
         cx.event(ctx, "abort", "failed", str(e))
     finally:

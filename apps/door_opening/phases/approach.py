@@ -19,11 +19,13 @@ class Approach(Phase):
         hand.open_hand(ctx, ctx.arm.grip_spec.preshape_aperture)
         # joint space to the planned pre-grasp configuration (the hand stays 10 cm off the door),
         # then the QP, attracted to the planned grasp configuration, for the last few cm
-        if not drive_to(ctx.arm.chain, ctx.clock, ctx.q_plan[0], timeout=5.0, tolerance=0.02):
+        ac = ctx.cfg.approach
+        if not drive_to(ctx.arm.chain, ctx.clock, ctx.q_plan[0], timeout=ac.joint_timeout_s,
+                        tolerance=ac.joint_tolerance):
             raise PhaseError("the arm did not reach the planned pre-grasp configuration")
         cx.tick(ctx)
         loop = cx.loop(ctx)
         loop.sync()
-        loop.wbc.reset_posture(ctx.q_plan[min(2, len(ctx.q_plan) - 1)])
-        moves.move(ctx, plan.pregrasp_pose(ctx, ctx.door), "pre-grasp pose", tol_pos=0.01)
+        loop.wbc.reset_posture(ctx.q_plan[min(2, len(ctx.q_plan) - 1)])  # the plan's grasp configuration
+        moves.move(ctx, plan.pregrasp_pose(ctx, ctx.door), "pre-grasp pose", tol_pos=ac.pregrasp_tol_m)
         return Outcome(planned)

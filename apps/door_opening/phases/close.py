@@ -51,9 +51,10 @@ class CloseApproach(Phase):
 
 
 def _approach_grasp(ctx: DoorContext, angle: float) -> str:
-    planned = plan.plan(ctx, arc=(-0.5 * angle, -angle), turn=False, back=ctx.cfg.close_pregrasp_back)
+    planned = plan.plan(ctx, arc=tuple(-share * angle for share in ctx.cfg.close.arc), turn=False,
+                        back=ctx.cfg.close.pregrasp_back)
     hand.open_hand(ctx, ctx.arm.grip_spec.preshape_aperture)
-    T_pre = plan.pregrasp_pose(ctx, ctx.door, ctx.cfg.close_pregrasp_back)
+    T_pre = plan.pregrasp_pose(ctx, ctx.door, ctx.cfg.close.pregrasp_back)
     # the planned pre-grasp configuration, in joint space (an IK from the arm at rest often
     # stalls short of it), by a way that clears the open panel; the panel check swings the
     # closed door by the door's angle itself

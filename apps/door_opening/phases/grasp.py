@@ -32,16 +32,17 @@ class Grasp(Phase):
 
 def grasp_grip(ctx: DoorContext) -> str:
     """Onto the grip, closing while pressing; the hand's pose on it is kept (``T_grasp``)."""
+    gc = ctx.cfg.grasp
     T_g = plan.grasp_pose(ctx, ctx.door)
     moves.ik_move(ctx, T_g, "onto the grip")
     ctx.arm.hand.set_aperture(0.0, speed=1.0)
     # never press the fingers into the door: only what the clearance leaves
-    depth = max(0.0, min(ctx.cfg.grasp_press, plan.clearance(ctx, T_g) - 0.004))
+    depth = max(0.0, min(gc.press, plan.clearance(ctx, T_g) - gc.press_clearance))
     T_press = DoorGeometry.offset_pose(T_g, palm_out=-depth)
     # press onto the grip only until the fingers start to wrap it (the 2017 "grasp while moving
     # toward the door"); pushing on after the grip is held would force the wrist past its limits
-    moves.follow(ctx, lambda t: T_press, 0.4, lambda: None)
-    ctx.clock.sleep(0.9)
+    moves.follow(ctx, lambda t: T_press, gc.press_s, lambda: None)
+    ctx.clock.sleep(gc.settle_s)
     if not hand.holding(ctx):
         raise PhaseError(f"the hand closed on nothing (aperture {ctx.arm.hand.aperture():.2f})", retry=True)
     ctx.T_grasp = cx.loop(ctx).sync()

@@ -19,7 +19,7 @@ class Localize(Phase):
 
     def execute(self, ctx: DoorContext) -> Outcome:
         reasons: list[str] = []
-        views = [(pan, arm) for pan in ctx.cfg.look_pans for arm in arms.arms_to_try(ctx)]
+        views = [(pan, arm) for pan in ctx.cfg.look.pans for arm in arms.arms_to_try(ctx)]
         for k, (pan, arm) in enumerate(views):
             if k > 0:
                 where = f" toward the {ctx.robot.profile.arms[arm].side or arm} side" if arm != views[0][1] else ""

@@ -24,7 +24,8 @@ class Pbvs(Phase):
     name = "pbvs"
 
     def execute(self, ctx: DoorContext) -> Outcome:
-        period, state = 0.2, {"t": -1.0}
+        pc = ctx.cfg.pbvs
+        period, state = pc.reperceive_s, {"t": -1.0}
 
         def goal() -> np.ndarray:
             now = ctx.clock.now()
@@ -38,10 +39,9 @@ class Pbvs(Phase):
             cx.tick(ctx)
             return plan.pregrasp_pose(ctx, ctx.door)
 
-        cfg = PBVSConfig(tol_position=ctx.cfg.pbvs_tolerance_m, tol_rotation=ctx.cfg.pbvs_tolerance_rad,
-                         timeout=ctx.cfg.pbvs_timeout_s)
-        rep = servo(cx.loop(ctx), goal, cfg)
-        if not rep.ok and rep.position_error > 0.01:
+        rep = servo(cx.loop(ctx), goal, PBVSConfig(tol_position=pc.tolerance_m, tol_rotation=pc.tolerance_rad,
+                                                   timeout=pc.timeout_s))
+        if not rep.ok and rep.position_error > pc.accept_m:
             raise PhaseError(f"PBVS did not converge: {rep.outcome}, {1000 * rep.position_error:.0f} mm off "
                              f"{rep.reason}")
         sense.log_tf(ctx, "handle_estimate", ctx.door.T_base_handle)

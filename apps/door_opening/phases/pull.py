@@ -17,4 +17,4 @@ class Pull(Phase):
     name = "pull"
 
     def execute(self, ctx: DoorContext) -> Outcome:
-        return Outcome(swing.swing(ctx, ctx.cfg.open_angle, opening=True))
+        return Outcome(swing.swing(ctx, ctx.cfg.pull.open_angle, opening=True))

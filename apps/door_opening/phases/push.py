@@ -18,10 +18,10 @@ class Push(Phase):
         ctx.door = ctx.closed_door
         if ctx.press is None:
             try:
-                return Outcome(swing.swing(ctx, ctx.cfg.close_angle, opening=False))
+                return Outcome(swing.swing(ctx, ctx.cfg.close.angle, opening=False))
             except PhaseError as e:
                 # the held handle's arc left the reach short of shut: let go, press the rest
-                if not press.can_press(ctx) or (ctx.door_angle or 0.0) < 0.03:
+                if not press.can_press(ctx) or (ctx.door_angle or 0.0) < ctx.cfg.close.shut:
                     raise
                 cx.event(ctx, "push", "note", f"{e.reason}: the hand lets go and the fist presses the rest")
                 ways.let_go(ctx)

@@ -19,8 +19,8 @@ class Release(Phase):
 def release(ctx: DoorContext) -> str:
     # only to the pre-shape: fully open, straight fingers would sweep into the panel behind the grip
     hand.open_hand(ctx, ctx.arm.grip_spec.preshape_aperture)
-    ctx.clock.sleep(ctx.cfg.release_wait_s)
+    ctx.clock.sleep(ctx.cfg.release.wait_s)
     cx.tick(ctx)
-    if ctx.arm.hand.aperture() < 0.9 * ctx.arm.grip_spec.preshape_aperture:
+    if ctx.arm.hand.aperture() < ctx.cfg.release.open_share * ctx.arm.grip_spec.preshape_aperture:
         raise PhaseError(f"the hand did not open (aperture {ctx.arm.hand.aperture():.2f})")
     return f"hand open at {ctx.arm.hand.aperture():.2f}"

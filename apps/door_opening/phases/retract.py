@@ -30,7 +30,7 @@ class Retract(Phase):
         try:
             sense.look_at(ctx, S[:3, :3] @ beside + S[:3, 3])
             r = sense.reading(ctx, DoorAngleMeter(ctx.door), expect=ctx.door_angle)
-            if r.inliers < ctx.cfg.meter_trust_inliers:
+            if r.inliers < ctx.cfg.meter.trust_inliers:
                 # a view at rest mostly of the floor reads the panel wrong
                 raise PhaseError(f"the panel is barely in view, {r.inliers} points")
             angle = r.angle
@@ -38,7 +38,7 @@ class Retract(Phase):
             ctx.door_angle = settled
             return Outcome(f"arm at rest{shape}; the door was not re-measured ({e.reason}); "
                            f"it was let go, still, at {math.degrees(settled):.1f} deg")
-        if angle < ctx.cfg.open_enough - 0.02:
+        if angle < ctx.cfg.pull.open_enough - ctx.cfg.pull.open_slack:
             raise PhaseError(f"after the retract the door is at {math.degrees(angle):.1f} deg: "
                              f"the arm pushed it back")
         ctx.door_angle = angle
@@ -54,10 +54,10 @@ def to_rest(ctx: DoorContext) -> str:
     opens = True
     if ctx.fist:
         # it went to rest as a fist; it opens only where its open fingers keep clear of the panel
-        opens = bool(np.all(panel.panel_gaps(ctx, cx.arm_q(ctx), fist=False) >= ctx.cfg.finger_panel_margin))
+        opens = bool(np.all(panel.panel_gaps(ctx, cx.arm_q(ctx), fist=False) >= ctx.cfg.panel.finger_margin))
         ctx.off_grip = False
         shape = " (the hand went as a fist" + (")" if opens else ", and stays closed: open, it would touch the panel)")
     if opens:
-        hand.open_hand(ctx, ctx.cfg.release_aperture)
+        hand.open_hand(ctx, ctx.cfg.release.aperture)
     cx.tick(ctx)
     return shape

@@ -37,13 +37,13 @@ class Unlatch(Phase):
             x = (frame.T_base_camera @ est.T_camera_handle)[:3, 0]
             seen = abs(angle_between(d.lever_dir, x, d.normal))
             # a lever half hidden by the hand can fit short; trust it only where it agrees with the hand
-            if abs(seen - fk_turn) < ctx.cfg.turn_agree:
+            if abs(seen - fk_turn) < ctx.cfg.turn.agree:
                 turned, source = seen, "perceived lever"
             else:
                 source = f"hand; the half-hidden lever looked {math.degrees(seen):.0f} deg"
         hand.check_grasp(ctx)
         ctx.turned = fk_turn
-        if turned < ctx.cfg.turn_check_share * angle:
+        if turned < ctx.cfg.turn.check_share * angle:
             raise PhaseError(f"the lever turned only {math.degrees(turned):.0f} of {math.degrees(angle):.0f} deg "
                              f"({source})", retry=True)
         return Outcome(f"lever turned {math.degrees(turned):.0f} deg ({source})")

@@ -20,7 +20,8 @@ def arm_in_use(ctx_robot, cfg, name: str) -> tuple[ArmInUse, Grasp]:
     spec = prof.grippers[hand_name]
     sign = arm.spec.mirror_sign
     use = ArmInUse(name, arm, hand_name, ctx_robot.grippers[hand_name], spec, sign)
-    grasp = Grasp(cfg.grip_fraction, np.asarray(spec.grasp_region_center, float), cfg.palm_tilt, cfg.palm_yaw * sign)
+    g = cfg.grasp
+    grasp = Grasp(g.grip_fraction, np.asarray(spec.grasp_region_center, float), g.palm_tilt, g.palm_yaw * sign)
     return use, grasp
 
 
@@ -51,17 +52,26 @@ def arm_for_hinge(ctx: DoorContext) -> None:
         use_arm(ctx, match[0])
 
 
+def named_posture(ctx: DoorContext, role: str, arm: str | None = None) -> dict[str, float] | None:
+    """The posture of ``role`` for ``arm`` (the one in use): the app's own (its configuration's
+    ``postures``, such as ``look_door``), else the profile's (``rest``, ``ready``); ``None`` if neither has it."""
+    arm = arm or ctx.arm.name
+    own = ctx.cfg.postures.get(arm, {}).get(role)
+    if own is not None:
+        return own
+    return ctx.robot.profile.postures.get(ctx.robot.profile.arms[arm].posture_name(role))
+
+
 def posture(ctx: DoorContext, role: str) -> dict[str, float]:
-    """The arm's joints in its posture of ``role`` (see ``ArmSpec.postures``)."""
-    post = ctx.robot.profile.postures.get(ctx.arm.chain.spec.posture_name(role), {})
+    """The arm's joints in its posture of ``role`` (a joint the posture leaves out at 0)."""
+    post = named_posture(ctx, role) or {}
     return {j: post.get(j, 0.0) for j in ctx.arm.chain.joint_names}
 
 
 def seed_postures(ctx: DoorContext) -> list[dict[str, float]]:
-    """The arm's joints in each of ``plan_seed_postures`` the profile has (for this arm)."""
-    postures, spec = ctx.robot.profile.postures, ctx.arm.chain.spec
-    return [{j: v for j, v in postures[spec.posture_name(n)].items() if j in ctx.arm.chain.joint_names}
-            for n in ctx.cfg.plan_seed_postures if spec.posture_name(n) in postures]
+    """The arm's joints in each of ``plan.seed_postures`` that there is for this arm."""
+    found = (named_posture(ctx, n) for n in ctx.cfg.plan.seed_postures)
+    return [{j: v for j, v in post.items() if j in ctx.arm.chain.joint_names} for post in found if post is not None]
 
 
 def body_posture(ctx: DoorContext) -> dict[str, float]:

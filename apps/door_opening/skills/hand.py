@@ -9,14 +9,14 @@ from ..episode import PhaseError
 
 
 def holding(ctx: DoorContext) -> bool:
-    return ctx.arm.hand.aperture() > ctx.cfg.holding_min_aperture
+    return ctx.arm.hand.aperture() > ctx.cfg.grasp.holding_min_aperture
 
 
 def check_grasp(ctx: DoorContext) -> None:
     if not holding(ctx):
         ctx.arm.chain.stop()
         raise PhaseError(f"grasp lost: the hand closed to {ctx.arm.hand.aperture():.2f} "
-                          f"(holding needs > {ctx.cfg.holding_min_aperture})", retry=True)
+                          f"(holding needs > {ctx.cfg.grasp.holding_min_aperture})", retry=True)
 
 
 def open_hand(ctx: DoorContext, aperture: float) -> None:
@@ -32,9 +32,10 @@ def close_fist(ctx: DoorContext, wait: bool = False, off_grip: bool = False) -> 
     ctx.arm.hand.set_aperture(0.0)
     ctx.fist, ctx.off_grip = True, off_grip
     if wait:
-        t_end = ctx.clock.now() + 1.5
-        while ctx.arm.hand.aperture() > 0.05 and ctx.clock.now() < t_end:
-            ctx.clock.sleep(0.05)
+        r = ctx.cfg.retract
+        t_end = ctx.clock.now() + r.fist_wait_s
+        while ctx.arm.hand.aperture() > r.fist_closed and ctx.clock.now() < t_end:
+            ctx.clock.sleep(ctx.cfg.motion.poll_s)
 
 
 def fist_corners(ctx: DoorContext) -> np.ndarray:

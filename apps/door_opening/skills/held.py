@@ -16,7 +16,7 @@ from . import hand, moves
 
 
 def rotate_held(ctx: DoorContext, axis: np.ndarray, point: np.ndarray, angle: float, T0: np.ndarray, duration: float,
-                 yield_room: float = 0.0) -> tuple[float, str]:
+                yield_room: float = 0.0) -> tuple[float, str]:
     """Rotate the held hand by ``angle`` (> 0) about the line (``axis``, ``point``), at a speed, not along a path.
 
     Each tick asks the QP for one tick of the rotation's twist from where
@@ -25,75 +25,85 @@ def rotate_held(ctx: DoorContext, axis: np.ndarray, point: np.ndarray, angle: fl
     puts every millimetre the perceived axis is off into the goal; through
     the rigid grasp the lever holds the hand on its true arc, the QP chases
     the difference at full speed, and the weakest wrist joint saturates and
-    is driven back (eval door 13: the wrist roll at its 2.2 N m from 24 deg
-    of turn on, the hand 30 mm behind). A twist does not accumulate the
-    error, but through a held lever any velocity the lever cannot follow is
-    still fought out between the servos (eval door 2: the wrist roll
-    driven backward at 28 deg). So once the hand has turned
-    ``turn_refine_from``, the line is re-estimated from the hand's own
-    measured motion (the screw axis of ``T0`` to now), which is the true
-    axis wherever the grasp holds.
+    is driven back. A twist does not accumulate the error, but through a held
+    lever any velocity the lever cannot follow is still fought out between
+    the servos. So once the hand has turned ``turn.refine_from``, the line is
+    re-estimated from the hand's own measured motion (the screw axis of
+    ``T0`` to now), which is the true axis wherever the grasp holds.
 
-    Ends at ``angle`` (within ``turn_tolerance``), or when the hand has not
-    gained ``turn_progress`` in ``turn_stall_s``, or after
-    ``turn_timeout_share`` times ``duration``, or (``yield_room`` > 0) where
+    Ends at ``angle`` (within ``turn.tolerance``), or when the hand has not
+    gained ``turn.progress`` in ``turn.stall_s``, or after
+    ``turn.timeout_share`` times ``duration``, or (``yield_room`` > 0) where
     a joint is driven against its command toward a limit that near
-    (``_back_driven``). Returns the angle made and why it ended short ("").
+    (``back_driven``). Returns the angle made and why it ended short ("").
     """
-    cfg, loop = ctx.cfg, cx.loop(ctx)
-    n0 = np.asarray(axis, float) / np.linalg.norm(axis)
-    n, c = n0.copy(), np.asarray(point, float).copy()
-    rate = angle / duration
-    t0 = ctx.clock.now()
-    turned, best, best_t, why = 0.0, 0.0, t0, ""
-    against: dict[str, int] = {}
+    loop = cx.loop(ctx)
+    turn = _Turn(ctx, axis, point, angle, T0, duration, yield_room)
     # a joint past its bound stays there, no further: brought back at the QP's return speed
-    # while the lever holds the hand, it is fought back by the rest of the arm (eval door 168:
-    # the wrist pitch held there, the wrist roll driven backward, the turn stalled at 15 deg)
+    # while the lever holds the hand, it is fought back by the rest of the arm, and the turn stalls
     return_speed, loop.wbc.config.return_speed = loop.wbc.config.return_speed, 0.0
     try:
-        while True:
-            T_now = loop.sync()
-            w_rel = so3_log(T_now[:3, :3] @ T0[:3, :3].T)
-            turned = float(w_rel @ n0)
-            left = angle - turned
-            if left < cfg.turn_tolerance:
-                break
-            now = ctx.clock.now()
-            if turned > best + cfg.turn_progress:
-                best, best_t = turned, now
-            if now - best_t > cfg.turn_stall_s:
-                why = f"stalled after {now - t0:.1f} s"
-                break
-            if now - t0 > cfg.turn_timeout_share * duration:
-                why = f"timed out after {now - t0:.1f} s"
-                break
-            if turned >= cfg.turn_refine_from:
-                n, c = screw_axis(T0, T_now, n0, c)
-            t = now - t0
-            # a short ramp up, and a slow-down over the last few degrees (turn_gain per s)
-            w = n * min(rate * min(1.0, 0.1 + t / cfg.turn_ramp_s), cfg.turn_gain * left)
-            res = loop.wbc.step_twist(np.concatenate([np.cross(w, T_now[:3, 3] - c), w]))
-            if not res.ok:
-                ctx.arm.chain.stop()
-                raise PhaseError(f"the QP refused the turn: {res.reason}")
-            loop.send(res)
-            cx.tick(ctx)
-            hand.check_grasp(ctx)
-            if yield_room > 0 and moves.back_driven(ctx, res, against, yield_room):
-                why = "a joint was driven back toward its limit"
-                break
+        why = None
+        while why is None:
+            why = turn.step()
     finally:
         loop.wbc.config.return_speed = return_speed
         ctx.arm.chain.stop()
-    return turned, why
+    return turn.turned, why
+
+
+class _Turn:
+    """One rotation of the held hand, a tick at a time (see ``rotate_held``)."""
+
+    def __init__(self, ctx: DoorContext, axis: np.ndarray, point: np.ndarray, angle: float, T0: np.ndarray,
+                 duration: float, yield_room: float) -> None:
+        self.ctx, self.loop, self.angle, self.T0, self.duration = ctx, cx.loop(ctx), angle, T0, duration
+        self.yield_room = yield_room
+        self.n0 = np.asarray(axis, float) / np.linalg.norm(axis)
+        self.n, self.c = self.n0.copy(), np.asarray(point, float).copy()
+        self.rate = angle / duration
+        self.t0 = ctx.clock.now()
+        self.turned, self.best, self.best_t = 0.0, 0.0, self.t0
+        self.against: dict[str, int] = {}
+
+    def step(self) -> str | None:
+        """One tick: ``None`` to go on, ``""`` at the angle, else why the turn ended short."""
+        ctx, tc = self.ctx, self.ctx.cfg.turn
+        T_now = self.loop.sync()
+        w_rel = so3_log(T_now[:3, :3] @ self.T0[:3, :3].T)
+        self.turned = float(w_rel @ self.n0)
+        left = self.angle - self.turned
+        if left < tc.tolerance:
+            return ""
+        now = ctx.clock.now()
+        if self.turned > self.best + tc.progress:
+            self.best, self.best_t = self.turned, now
+        if now - self.best_t > tc.stall_s:
+            return f"stalled after {now - self.t0:.1f} s"
+        if now - self.t0 > tc.timeout_share * self.duration:
+            return f"timed out after {now - self.t0:.1f} s"
+        if self.turned >= tc.refine_from:
+            self.n, self.c = screw_axis(self.T0, T_now, self.n0, self.c)
+        t = now - self.t0
+        # a short ramp up, and a slow-down over the last few degrees (turn.gain per s)
+        w = self.n * min(self.rate * min(1.0, tc.ramp_start + t / tc.ramp_s), tc.gain * left)
+        res = self.loop.wbc.step_twist(np.concatenate([np.cross(w, T_now[:3, 3] - self.c), w]))
+        if not res.ok:
+            ctx.arm.chain.stop()
+            raise PhaseError(f"the QP refused the turn: {res.reason}")
+        self.loop.send(res)
+        cx.tick(ctx)
+        hand.check_grasp(ctx)
+        if self.yield_room > 0 and moves.back_driven(ctx, res, self.against, self.yield_room):
+            return "a joint was driven back toward its limit"
+        return None
 
 
 def turn_lever(ctx: DoorContext, angle: float, T0: np.ndarray) -> float:
-    """Turn the held lever down by ``angle`` about its axis (see ``_rotate_held``); raises if it stalls short."""
+    """Turn the held lever down by ``angle`` about its axis (see ``rotate_held``); raises if it stalls short."""
     d = ctx.door
-    turned, why = rotate_held(ctx, d.normal * d.turn_sign(), d.axis_point, angle, T0, ctx.cfg.turn_time_s)
-    if why and turned < ctx.cfg.turn_check_share * angle:
+    turned, why = rotate_held(ctx, d.normal * d.turn_sign(), d.axis_point, angle, T0, ctx.cfg.turn.time_s)
+    if why and turned < ctx.cfg.turn.check_share * angle:
         raise PhaseError(f"the lever turned only {math.degrees(turned):.0f} of {math.degrees(angle):.0f} deg "
                          f"({why})", retry=True)
     return turned
@@ -102,10 +112,10 @@ def turn_lever(ctx: DoorContext, angle: float, T0: np.ndarray) -> float:
 def unturn(ctx: DoorContext, door_angle: float, leave: float | None = None) -> None:
     """The latch is clear: let the lever back toward rest, so the wrist has its range for the pull.
 
-    It goes back as far as ``_unturn_reach`` finds room for, and stops early
-    where a joint is driven against its command (``_back_driven``): the
+    It goes back as far as ``unturn_reach`` finds room for, and stops early
+    where a joint is driven against its command (``back_driven``): the
     pull then starts with the lever partly turned, which costs reach, not
-    safety. ``leave``: how far short of rest the lever stays (``unturn_short``
+    safety. ``leave``: how far short of rest the lever stays (``unturn.short``
     by default); a second call lets it back further from where the first
     left it.
     """
@@ -114,7 +124,7 @@ def unturn(ctx: DoorContext, door_angle: float, leave: float | None = None) -> N
     axis_n, axis_p = S[:3, :3] @ d.normal, S[:3, :3] @ d.axis_point + S[:3, 3]
     T0 = cx.loop(ctx).sync()
     before = ctx.unturned_by
-    leave = ctx.cfg.unturn_short if leave is None else leave
+    leave = ctx.cfg.unturn.short if leave is None else leave
     want = -d.turn_sign() * max(0.0, ctx.turned - before - leave)
     back, q_end = unturn_reach(ctx, axis_n, axis_p, want, T0)
     if abs(back) < 1e-6:
@@ -123,18 +133,18 @@ def unturn(ctx: DoorContext, door_angle: float, leave: float | None = None) -> N
     # configuration instead, or it drags the wrist to the far end of its range on the way back
     loop = cx.loop(ctx)
     loop.wbc.reset_posture(q_end)
-    loop.wbc.set_posture_weight(ctx.cfg.arc_posture_weight)
+    loop.wbc.set_posture_weight(ctx.cfg.plan.arc_posture_weight)
     made, _ = rotate_held(ctx, axis_n * math.copysign(1.0, back), axis_p, abs(back), T0,
-                                ctx.cfg.turn_time_s * 0.6 * abs(back) / max(abs(want), 1e-9),
-                                yield_room=ctx.cfg.backdrive_room)
+                          ctx.cfg.turn.time_s * ctx.cfg.unturn.time_share * abs(back) / max(abs(want), 1e-9),
+                          yield_room=ctx.cfg.backdrive.room)
     ctx.unturned_by = before + max(0.0, made)
 
 
 def unturn_reach(ctx: DoorContext, axis_n: np.ndarray, axis_p: np.ndarray, want: float, T0: np.ndarray
                   ) -> tuple[float, dict[str, float]]:
-    """How much of the unturn ``want`` (rad) the arm makes with every joint ``unturn_joint_room`` clear.
+    """How much of the unturn ``want`` (rad) the arm makes with every joint ``unturn.joint_room`` clear.
 
-    The IK walks the lever back in 5 deg steps from the arm's configuration,
+    The IK walks the lever back in ``unturn.step`` steps from the arm's configuration,
     so it stays on the branch the QP starts on; a step that needs a joint
     nearer its limit than the room ends the walk. A held lever leaves the
     wrist no slack: a joint the walk took to its limit, the QP would hold
@@ -144,7 +154,8 @@ def unturn_reach(ctx: DoorContext, axis_n: np.ndarray, axis_p: np.ndarray, want:
     ik, joints = ctx.ik, ctx.arm.chain.joint_names
     tip = cx.loop(ctx).wbc.arm.tip_frame
     q0 = cx.arm_q(ctx)
-    room = ctx.cfg.unturn_joint_room
+    uc = ctx.cfg.unturn
+    room = uc.joint_room
     saved = dict(ik.bounds)
     lo_hi = ik.limits(joints)
     for j in joints:  # a joint already inside the room may stay where it is, no further
@@ -155,14 +166,14 @@ def unturn_reach(ctx: DoorContext, axis_n: np.ndarray, axis_p: np.ndarray, want:
         ik.bounds[j] = (a, max(a, b))
     try:
         ik.set(q0)
-        steps = max(1, math.ceil(abs(want) / math.radians(5)))
+        steps = max(1, math.ceil(abs(want) / uc.step))
         done, q_done = 0.0, q0
         for k in range(1, steps + 1):
             a = want * k / steps
             T = rotation_about_line(axis_n, axis_p, a) @ T0
-            ik.reach(tip, joints, T, rot_weight=1.0, iterations=100)
+            ik.reach(tip, joints, T, rot_weight=1.0, iterations=uc.iterations)
             pe, oe = pose_error(ik.T_base(tip), T)
-            if pe > 0.004 or oe > math.radians(3):
+            if not moves.reached(ctx, pe, oe):
                 break
             done, q_done = a, ik.positions(joints)
     finally:
@@ -172,9 +183,9 @@ def unturn_reach(ctx: DoorContext, axis_n: np.ndarray, axis_p: np.ndarray, want:
 
 
 def latched_why(ctx: DoorContext) -> str:
-    if ctx.turn_plan < ctx.cfg.turn_angle - 1e-9:
+    if ctx.turn_plan < ctx.cfg.turn.angle - 1e-9:
         return (f"still latched or locked (the lever could be turned only {math.degrees(ctx.turn_plan):.0f} "
-                f"of {math.degrees(ctx.cfg.turn_angle):.0f} deg: the rest is out of the arm's reach)")
+                f"of {math.degrees(ctx.cfg.turn.angle):.0f} deg: the rest is out of the arm's reach)")
     return "still latched or locked"
 
 

@@ -22,11 +22,11 @@ def panel_gaps(ctx: DoorContext, q: dict[str, float], links: tuple[str, ...] | N
     default, the arm's links then the hand frame and its pre-shaped fingers
     (they reach several centimetres past it; a fist's box corners once the
     hand has closed, and, on its way to rest, how far the grip lies outside
-    its grasp region, see ``_grip_clearance``). Items beside the panel get +inf.
+    its grasp region, see ``grip_clearance``). Items beside the panel get +inf.
     ``angle`` defaults to the door's, ``fist`` (the hand's shape) to the hand's now,
     ``head`` (its joints) to where the head is, ``door`` (the perceived door, closed) to ``ctx.door``.
     """
-    d = ctx.door if door is None else door
+    d, pc = (ctx.door if door is None else door), ctx.cfg.panel
     ang = (ctx.door_angle or 0.0) if angle is None else angle
     fist = (ctx.fist if fist is None else fist) and ctx.arm.grip_spec.fist_box is not None
     S = d.swing(ang, ctx.hinge_radius)
@@ -38,7 +38,8 @@ def panel_gaps(ctx: DoorContext, q: dict[str, float], links: tuple[str, ...] | N
 
     def gap(P: np.ndarray) -> float:
         along = (P - hinge) @ u
-        g = np.where((along > -0.05) & (along < ctx.hinge_radius + ctx.cfg.panel_edge), (P - o) @ n, np.inf)
+        on_panel = (along > -pc.behind_hinge) & (along < ctx.hinge_radius + pc.edge)
+        g = np.where(on_panel, (P - o) @ n, np.inf)
         return float(np.min(g)) if len(g) else math.inf
 
     out = []
@@ -59,9 +60,9 @@ def panel_gaps(ctx: DoorContext, q: dict[str, float], links: tuple[str, ...] | N
 def grip_clearance(ctx: DoorContext, T_tip: np.ndarray, door: DoorGeometry | None = None) -> float:
     """How far (m, per axis) the perceived grip lies outside the grasp region of the hand at ``T_tip``.
 
-    A closed hand whose region comes over the grip closes on it again: on
-    eval door 101 the fist, on its way to rest, took hold of the lever and
-    dragged the door 9 deg shut. Negative inside the region.
+    A closed hand whose region comes over the grip closes on it again: a
+    fist on its way to rest took hold of the lever and dragged the door 9
+    deg shut. Negative inside the region.
     """
     d = ctx.door if door is None else door
     if d is None:
@@ -75,39 +76,40 @@ def grip_clearance(ctx: DoorContext, T_tip: np.ndarray, door: DoorGeometry | Non
 
 
 def panel_floor(ctx: DoorContext, g0: np.ndarray, fingers: bool = True) -> np.ndarray:
-    """The nearest each item of ``_panel_gaps`` may come to the panel, from its gaps ``g0`` at the start.
+    """The nearest each item of ``panel_gaps`` may come to the panel, from its gaps ``g0`` at the start.
 
     The arm links keep the full margin; the hand and fingers, which rest
     close beside a door opened toward the body, the smaller one; an item
     that starts nearer may come no nearer than it starts (less 5 mm).
     """
+    pc = ctx.cfg.panel
     nl = len(ctx.arm.chain.spec.self_collision_links)
-    margin = np.full(len(g0), ctx.cfg.finger_panel_margin if fingers else 0.0)
-    margin[:nl] = ctx.cfg.panel_margin if fingers else 0.0
-    return np.minimum(margin, g0 - 0.005)
+    margin = np.full(len(g0), pc.finger_margin if fingers else 0.0)
+    margin[:nl] = pc.margin if fingers else 0.0
+    return np.minimum(margin, g0 - pc.slack)
 
 
-def path_clear(ctx: DoorContext, q0: dict[str, float], q1: dict[str, float], samples: int = 12,
-                fingers: bool = True) -> bool:
+def path_clear(ctx: DoorContext, q0: dict[str, float], q1: dict[str, float], fingers: bool = True) -> bool:
     """No checked point comes nearer the panel than the margin, or, if it starts nearer, nearer than it starts.
 
     ``fingers=False`` checks the arm's hulls and the hand frame only, with no
     margin: the last resort when no path keeps the fingers' margin too.
     """
+    pc = ctx.cfg.panel
     nl = len(ctx.arm.chain.spec.self_collision_links)
     n_items = nl + 1 if not fingers else None
     floor = panel_floor(ctx, panel_gaps(ctx, q0)[:n_items], fingers)
-    # a whole-body joint (the trunk) that moves swings the head and the other arm too: on eval
-    # door 105 the trunk turning back to rest brought the head against the panel
-    moved = [j for j in cx.loop(ctx).wbc.arm.whole_body_joints if abs(q1[j] - q0[j]) > 1e-3]
+    # a whole-body joint (the trunk) that moves swings the head and the other arm too: the trunk
+    # turning back to rest can bring the head against the panel
+    moved = [j for j in cx.loop(ctx).wbc.arm.whole_body_joints if abs(q1[j] - q0[j]) > pc.moved]
     body = tuple(ctx.arm.chain.spec.self_collision_against) if moved else ()
     if body:
         g_body = panel_gaps(ctx, q0, body)
-        floor_body = np.minimum(ctx.cfg.body_panel_margin if fingers else 0.0, g_body - 0.005)
+        floor_body = np.minimum(pc.body_margin if fingers else 0.0, g_body - pc.slack)
     # the straight joint-space line is not the QP's, which keeps the arm off the body: check it
-    # the same way (eval door 3: from where a short back-off left it, the wrist went through
-    # the body on its way to rest)
-    # (after the panel's, which rules out most candidate lines for less)
+    # the same way (from where a short back-off leaves it, a wrist can go through the body on
+    # its way to rest), after the panel's, which rules out most candidate lines for less
+    samples = pc.samples
     line = [{n: q0[n] + (q1[n] - q0[n]) * k / samples for n in q0} for k in range(1, samples + 1)]
     for q in line:
         if np.any(panel_gaps(ctx, q)[:n_items] < floor):
@@ -116,7 +118,7 @@ def path_clear(ctx: DoorContext, q0: dict[str, float], q1: dict[str, float], sam
             return False
     loop, head = cx.loop(ctx), cx.head_q(ctx)
     try:
-        sc_floor = min(ctx.cfg.self_collision_gap, loop.wbc.self_collision_gap(q0, head) - 0.002)
+        sc_floor = min(pc.self_collision_gap, loop.wbc.self_collision_gap(q0, head) - pc.self_collision_slack)
         return all(loop.wbc.self_collision_gap(q, head) >= sc_floor for q in line)
     finally:
         loop.sync()
@@ -137,7 +139,8 @@ def bound_body_joints(ctx: DoorContext, angle: float) -> None:
     base = panel_gaps(ctx, q, body, angle)
     # guard the links that are clear of the panel now; one already near it (a hip beside the
     # hinge) would lock the trunk for nothing
-    guarded = tuple(link for link, g in zip(body, base, strict=True) if g >= ctx.cfg.body_panel_margin)
+    margin, step = ctx.cfg.panel.body_margin, ctx.cfg.panel.body_step
+    guarded = tuple(link for link, g in zip(body, base, strict=True) if g >= margin)
     if not guarded:
         return
     for j in loop.wbc.arm.whole_body_joints:
@@ -148,10 +151,10 @@ def bound_body_joints(ctx: DoorContext, angle: float) -> None:
             return float(np.min(panel_gaps(ctx, {**q, j: t}, guarded, angle)))
 
         a = b = t0
-        while a - 0.05 >= lo and gap(a - 0.05) >= ctx.cfg.body_panel_margin:
-            a -= 0.05
-        while b + 0.05 <= hi and gap(b + 0.05) >= ctx.cfg.body_panel_margin:
-            b += 0.05
+        while a - step >= lo and gap(a - step) >= margin:
+            a -= step
+        while b + step <= hi and gap(b + step) >= margin:
+            b += step
         if a > lo or b < hi:
             loop.wbc.bound_joint(j, a, b)
             ctx.ik.bounds[j] = (a, b)

@@ -17,7 +17,7 @@ from . import arms, hand, moves, sense, ways
 
 
 def can_press(ctx: DoorContext) -> bool:
-    return bool(ctx.cfg.press_points) and ctx.arm.grip_spec.fist_box is not None
+    return bool(ctx.cfg.press.points) and ctx.arm.grip_spec.fist_box is not None
 
 
 def press_pose(ctx: DoorContext, angle: float, depth: float) -> np.ndarray:
@@ -42,20 +42,21 @@ def plan_press(ctx: DoorContext, angle: float) -> str:
     seeds = [start] + [{**start, **q} for q in arms.seed_postures(ctx)]
     up = d.door_up()
     best = None
-    yaws = tuple(ctx.arm.yaw_sign * y for y in cfg.press_yaws)
-    for (u, h), tilt, yaw, seed in itertools.product(cfg.press_points, cfg.press_tilts, yaws, seeds):
+    yaws = tuple(ctx.arm.yaw_sign * y for y in cfg.press.yaws)
+    for (u, h), tilt, yaw, seed in itertools.product(cfg.press.points, cfg.press.tilts, yaws, seeds):
         R = d.grasp_pose(0.0, tilt, np.zeros(3), yaw)[:3, :3]
         P = d.axis_point + d.toward_hinge * u + up * h
         front = float(np.max(corners @ R.T @ -d.normal))  # the fist's reach past the tip, into the door
         ctx.press = (R, P, front)
-        poses = [press_pose(ctx, angle, -cfg.press_back), press_pose(ctx, angle, 0.0),
-                 press_pose(ctx, 0.5 * angle, cfg.press_depth), press_pose(ctx, 0.0, cfg.press_depth)]
+        # off the panel, on it, half way shut, shut
+        poses = [press_pose(ctx, angle, -cfg.press.back), press_pose(ctx, angle, 0.0),
+                 press_pose(ctx, 0.5 * angle, cfg.press.depth), press_pose(ctx, 0.0, cfg.press.depth)]
         ctx.ik.set(seed)
         sols = []
         for T in poses:
-            ctx.ik.reach(tip, joints, T, rot_weight=1.0, iterations=150)
+            ctx.ik.reach(tip, joints, T, rot_weight=1.0, iterations=cfg.press.iterations)
             pe, oe = pose_error(ctx.ik.T_base(tip), T)
-            if pe > 0.004 or oe > math.radians(3):
+            if not moves.reached(ctx, pe, oe):
                 break
             sols.append(ctx.ik.positions(joints))
         if best is None or len(sols) > len(best[0]):
@@ -73,11 +74,12 @@ def plan_press(ctx: DoorContext, angle: float) -> str:
 
 
 def approach_press(ctx: DoorContext, angle: float) -> str:
-    plan = plan_press(ctx, angle)
+    """The press planned, the hand closed to a fist, and the fist to its start off the panel."""
+    planned = plan_press(ctx, angle)
     hand.close_fist(ctx, wait=True)  # nothing of the hand reaches further toward the panel
     ways.drive_clear(ctx, ctx.q_press[0], "the fist off the open panel")
-    moves.ik_move(ctx, press_pose(ctx, angle, -ctx.cfg.press_back), "the fist off the open panel")
-    return plan
+    moves.ik_move(ctx, press_pose(ctx, angle, -ctx.cfg.press.back), "the fist off the open panel")
+    return planned
 
 
 def press_shut(ctx: DoorContext) -> str:
@@ -86,11 +88,11 @@ def press_shut(ctx: DoorContext) -> str:
     The path runs only while the fist keeps up with it, so a panel that
     does not give (a door blocked behind) stops the press; it never shoves.
     """
-    cfg = ctx.cfg
+    cfg, pc = ctx.cfg, ctx.cfg.press
     a0 = ctx.door_angle or 0.0
-    T_off, T_on = press_pose(ctx, a0, -cfg.press_back), press_pose(ctx, a0, 0.0)
+    T_off, T_on = press_pose(ctx, a0, -pc.back), press_pose(ctx, a0, 0.0)
 
-    def onto(s: float, T: float = cfg.press_back / 0.05) -> np.ndarray:
+    def onto(s: float, T: float = pc.back / pc.onto_speed) -> np.ndarray:
         G = T_on.copy()
         G[:3, 3] = T_off[:3, 3] + (T_on[:3, 3] - T_off[:3, 3]) * min(1.0, s / T)
         return G
@@ -98,18 +100,18 @@ def press_shut(ctx: DoorContext) -> str:
     def nothing() -> None:
         return None
 
-    moves.follow(ctx, onto, cfg.press_back / 0.05, nothing, patient=True)
-    duration = max(a0, 0.05) / cfg.press_speed
+    moves.follow(ctx, onto, pc.back / pc.onto_speed, nothing, patient=True)
+    duration = max(a0, pc.min_angle) / pc.speed
     stopped = ""
     try:
-        moves.follow(ctx, lambda s: press_pose(ctx, a0 * (1.0 - min(1.0, s / duration)), cfg.press_depth),
-                     duration, nothing, patient=True, keep_up=cfg.press_keep_up, max_lag=cfg.press_max_lag)
+        moves.follow(ctx, lambda s: press_pose(ctx, a0 * (1.0 - min(1.0, s / duration)), pc.depth),
+                     duration, nothing, patient=True, keep_up=pc.keep_up, max_lag=pc.max_lag)
     except PhaseError as e:  # the door stopped the fist: shut (on its frame), or blocked
         stopped = e.reason
     ctx.arm.chain.stop()
-    ctx.clock.sleep(cfg.settle_s)
+    ctx.clock.sleep(cfg.pull.settle_s)
     angle = sense.read_door(ctx, DoorAngleMeter(ctx.closed_door))
-    if angle > 0.03:
+    if angle > cfg.close.shut:
         raise PhaseError(f"the door stopped at {math.degrees(angle):.1f} deg under the fist"
                          + (f" ({stopped})" if stopped else ""))
     return f"door at {math.degrees(angle):.1f} deg, pressed shut" + (f" (the fist then held: {stopped})"

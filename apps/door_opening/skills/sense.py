@@ -13,11 +13,12 @@ from ..context import DoorContext
 from ..door_meter import DoorAngleMeter, DoorReading
 from ..episode import PhaseError
 from ..geometry import DoorGeometry
-from . import panel
+from . import arms, panel
 
 
 def read_frame(ctx: DoorContext, resolution: str | None = None):
-    ctx.camera.set_resolution(resolution or ctx.cfg.resolution)
+    """A camera frame at ``resolution`` (the localizer's by default)."""
+    ctx.camera.set_resolution(resolution or ctx.cfg.localize.resolution)
     return ctx.camera.read()
 
 
@@ -26,27 +27,26 @@ def read_door(ctx: DoorContext, meter: DoorAngleMeter, expect: float | None = No
 
 
 def reading(ctx: DoorContext, meter: DoorAngleMeter, expect: float | None = None) -> DoorReading:
-    for _ in range(3):
-        r = meter.read(read_frame(ctx, ctx.cfg.meter_resolution), expect)
+    """The panel's reading, tried ``meter.tries`` times; out of sight raises ``PhaseError``."""
+    for _ in range(ctx.cfg.meter.tries):
+        r = meter.read(read_frame(ctx, ctx.cfg.meter.resolution), expect)
         if r.ok:
             log_door(ctx, r.angle)
             ctx.door_angle = r.angle
             return r
-        ctx.clock.sleep(0.05)
+        ctx.clock.sleep(ctx.cfg.meter.retry_s)
     raise PhaseError(f"the door panel is out of sight: {r.reason}")
 
 
 def read_held(ctx: DoorContext, meter: DoorAngleMeter, held: float) -> float:
     """The door's angle where the panel and the held hand (``held``) may disagree.
 
-    The trunk turn that helps the pull turns the camera too: on eval door
-    54 it looked at the floor by the end of the pull, and the meter read
-    the door frame's edge (-0.9 deg with the hand and the hinge at 23.2),
-    then a stray line (41.8); the retract then planned around a panel at
-    42 deg. A reading that disagrees is taken again with the camera aimed
-    at the panel. A panel seen well wins (eval door 29: the hand said 22.5
-    deg, the panel and the hinge 20.0); one still barely seen, on fewer than
-    ``meter_trust_inliers`` points, or not seen at all, gives way to the
+    The trunk turn that helps the pull turns the camera too, and by the end
+    of the pull it may see mostly floor, where the meter reads the door
+    frame's edge or a stray line. A reading that disagrees is taken again
+    with the camera aimed at the panel. A panel seen well wins (the hand's
+    reference can be off by a few degrees); one still barely seen, on fewer
+    than ``meter.trust_inliers`` points, or not seen at all, gives way to the
     hand (which holds the door through the grasp, and whose grip is checked
     every tick).
     """
@@ -55,7 +55,7 @@ def read_held(ctx: DoorContext, meter: DoorAngleMeter, held: float) -> float:
         r = reading(ctx, meter, held)
     except PhaseError as e:  # out of sight: as barely seen
         r = DoorReading(False, reason=e.reason)
-    if not r.ok or abs(r.angle - held) > cfg.meter_doubt:
+    if not r.ok or abs(r.angle - held) > cfg.meter.doubt:
         d = ctx.door
         S = d.swing(held, ctx.hinge_radius)
         beside = d.axis_point + d.toward_hinge * float(np.mean(meter.config.u_range))
@@ -64,7 +64,7 @@ def read_held(ctx: DoorContext, meter: DoorAngleMeter, held: float) -> float:
             r = reading(ctx, meter, held)
         except PhaseError:
             pass
-    if not r.ok or (abs(r.angle - held) > cfg.meter_doubt and r.inliers < cfg.meter_trust_inliers):
+    if not r.ok or (abs(r.angle - held) > cfg.meter.doubt and r.inliers < cfg.meter.trust_inliers):
         seen = (f"barely seen ({r.inliers} points), read {math.degrees(r.angle):.1f} deg" if r.ok
                 else f"out of sight ({r.reason})")
         cx.event(ctx, ctx.phase, "note", f"the panel {seen}; the held hand's {math.degrees(held):.1f} deg is taken")
@@ -90,8 +90,7 @@ def look(ctx: DoorContext, pan: float, arm: str | None = None) -> str:
     """Head to the look posture of ``arm`` (the one in use), panned by ``pan`` rad on its first joint."""
     if ctx.head is None:
         return "no head: the camera looks where it is mounted"
-    spec = ctx.robot.profile.arms[arm or ctx.arm.name]
-    post = ctx.robot.profile.postures.get(spec.posture_name("look_door"), {})
+    post = arms.named_posture(ctx, "look_door", arm) or {}
     targets = {j: v for j, v in post.items() if j in ctx.head.joint_names}
     first = ctx.head.joint_names[0]
     targets[first] = targets.get(first, 0.0) + pan
@@ -117,44 +116,49 @@ def look_at(ctx: DoorContext, target: np.ndarray) -> str:
         arm = cx.arm_q(ctx)
         now = panel.panel_gaps(ctx, arm, body)
         there = panel.panel_gaps(ctx, {**arm, **q_head}, body)
-        if np.any(there < np.minimum(ctx.cfg.body_panel_margin, now - 0.005)):
+        if np.any(there < np.minimum(ctx.cfg.panel.body_margin, now - ctx.cfg.panel.slack)):
             raise PhaseError("turning the head to the panel would bring it against the panel")
     return head_to(ctx, q_head)
 
 
 def head_to(ctx: DoorContext, targets: dict[str, float]) -> str:
-    q_set = ctx.head.set_targets(targets, speed=0.3)
+    """The head to ``targets``, waited for; raises where it does not get there in ``look.settle_s``."""
+    lk = ctx.cfg.look
+    q_set = ctx.head.set_targets(targets, speed=lk.speed)
     names = list(ctx.head.joint_names)
     goal = np.asarray(q_set, float)  # as the safety layer clamped it
     t0 = ctx.clock.now()
     while True:
         q = ctx.head.state().position
         err = float(np.max(np.abs(q - goal)))
-        if err < ctx.cfg.head_tolerance:
+        if err < lk.tolerance:
             return f"head within {math.degrees(err):.1f} deg of {names[0]} {goal[0]:+.2f} rad"
-        if ctx.clock.now() - t0 > ctx.cfg.head_settle_s:
+        if ctx.clock.now() - t0 > lk.settle_s:
             raise PhaseError(f"the head did not reach its target ({math.degrees(err):.1f} deg off)")
-        ctx.clock.sleep(0.05)
+        ctx.clock.sleep(lk.poll_s)
         cx.tick(ctx)
 
 
 def localize_here(ctx: DoorContext, reasons: list[str]) -> str | None:
+    """The handle where ``localize.frames`` frames in a row agree (``ctx.door``), or ``None``; each
+    frame's failure reason goes to ``reasons``."""
+    lc = ctx.cfg.localize
     ctx.localizer.reset()
     last, agree = None, 0
-    for _ in range(ctx.cfg.localize_max_frames):
+    for _ in range(lc.max_frames):
         frame = read_frame(ctx)
         est = ctx.localizer.localize(frame)
-        ctx.clock.sleep(0.05)
+        ctx.clock.sleep(lc.period_s)
         cx.tick(ctx)
-        if not est.ok or est.confidence < ctx.cfg.min_confidence:
+        if not est.ok or est.confidence < lc.min_confidence:
             reasons.append(reason_kind(est.reason or est.status.value))
             agree, last = 0, None
             continue
         T = frame.T_base_camera @ est.T_camera_handle
-        near = last is not None and np.linalg.norm(T[:3, 3] - last[:3, 3]) < ctx.cfg.localize_agree_m
+        near = last is not None and np.linalg.norm(T[:3, 3] - last[:3, 3]) < lc.agree_m
         agree = agree + 1 if near else 1
         last = T
-        if agree >= ctx.cfg.localize_frames:
+        if agree >= lc.frames:
             up = np.array([0.0, 0.0, 1.0])
             ctx.door = DoorGeometry(T, float(est.length), float(est.standoff), up)
             log_tf(ctx, "handle_estimate", T)

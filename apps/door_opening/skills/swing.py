@@ -66,11 +66,11 @@ class Swing:
         self.stage = Stage.TUG if opening else Stage.FOLLOW
         if opening:
             ctx.unturned_by = 0.0
-            panel.bound_body_joints(ctx, target + 0.05)
+            panel.bound_body_joints(ctx, target + cfg.pull.body_bound_past)
         self.reach = plan.posture_for_arc(ctx, target - self.angle)
         wbc = self.loop.wbc
         self.speed0 = wbc.config.max_linear_speed
-        wbc.config.max_linear_speed = max(self.speed0, cfg.pull_speed * ctx.hinge_radius)
+        wbc.config.max_linear_speed = max(self.speed0, cfg.pull.speed * ctx.hinge_radius)
         self.now, self.T_now, self.held = self.t0, self.T_ref, 0.0
 
     # ------------------------------------------------------------ the loop
@@ -83,7 +83,7 @@ class Swing:
                 if self._confirm():
                     continue
                 break
-            if self.now - self.best_t > self.ctx.cfg.pull_stall_s or self.now - self.t0 > self.ctx.cfg.pull_timeout_s:
+            if self.now - self.best_t > self.ctx.cfg.pull.stall_s or self.now - self.t0 > self.ctx.cfg.pull.timeout_s:
                 if self._unstall():
                     continue
                 break
@@ -96,38 +96,39 @@ class Swing:
         self.now = ctx.clock.now()
         self.T_now = self.loop.sync()
         self.held = ctx.door.opening_angle(self.T_ref[:3, :3], self.T_now[:3, :3])
-        if self.now - self.last_read >= cfg.meter_period_s:
+        if self.now - self.last_read >= cfg.meter.period_s:
             self.last_read = self.now
-            r = self.meter.read(sense.read_frame(ctx, cfg.meter_resolution), expect=self.held)
+            r = self.meter.read(sense.read_frame(ctx, cfg.meter.resolution), expect=self.held)
             # a panel the turned camera barely sees reads wrong: take its angle only where the hand
             # agrees, and its hinge distance not at all
-            seen = r.ok and r.inliers >= cfg.meter_trust_inliers
-            if r.ok and (seen or not self.opening or abs(r.angle - self.held) <= cfg.meter_doubt):
+            seen = r.ok and r.inliers >= cfg.meter.trust_inliers
+            if r.ok and (seen or not self.opening or abs(r.angle - self.held) <= cfg.meter.doubt):
                 sense.log_door(ctx, r.angle)
                 self.angle = r.angle
-                if seen and r.hinge_radius is not None and 0.4 < r.hinge_radius < 1.4:
+                lo, hi = cfg.pull.hinge_radius_range
+                if seen and r.hinge_radius is not None and lo < r.hinge_radius < hi:
                     ctx.hinge_radius = r.hinge_radius
                 ctx.door_angle = self.angle
         progress = self.sign * self.held
-        if self.best is None or progress > self.best + 0.005:
+        if self.best is None or progress > self.best + cfg.pull.progress:
             self.best, self.best_t = progress, self.now
 
     def _tug(self) -> None:
         """TUG -> TURNED: once the hand has pulled ``tug_distance``, the door must have moved."""
         ctx, cfg = self.ctx, self.ctx.cfg
-        if self.stage is not Stage.TUG or self.held * ctx.hinge_radius <= cfg.tug_distance:
+        if self.stage is not Stage.TUG or self.held * ctx.hinge_radius <= cfg.pull.tug_distance:
             return
         self.stage = Stage.TURNED
         ctx.arm.chain.stop()
         self.angle = self._read()
-        if self.angle < cfg.tug_min_angle:
-            raise PhaseError(f"the door did not move after a {100 * cfg.tug_distance:.0f} cm tug "
+        if self.angle < cfg.pull.tug_min_angle:
+            raise PhaseError(f"the door did not move after a {100 * cfg.pull.tug_distance:.0f} cm tug "
                              f"(panel at {math.degrees(self.angle):.1f} deg): {held.latched_why(ctx)}", retry=True)
 
     def _let_lever_back(self) -> None:
         """TURNED -> FOLLOW: well past the latch's re-engage zone, the lever goes back toward rest."""
         ctx, d = self.ctx, self.ctx.door
-        if not (self.opening and self.stage is Stage.TURNED and max(self.angle, self.held) >= ctx.cfg.unturn_after):
+        if not (self.opening and self.stage is Stage.TURNED and max(self.angle, self.held) >= ctx.cfg.unturn.after):
             return
         self.stage = Stage.FOLLOW
         ctx.arm.chain.stop()
@@ -136,18 +137,19 @@ class Swing:
         # read the door again: a door the unturn let swing back would otherwise put the arc's
         # start, and what the hand says, off by that much
         self.angle = self._read()
-        panel.bound_body_joints(ctx, self.target + 0.05)  # with the hinge distance the swing has shown
+        panel.bound_body_joints(ctx, self.target + ctx.cfg.pull.body_bound_past)  # with the hinge the swing showed
         self.reach = plan.posture_for_arc(ctx, self.target - self.angle)
         self.T_ref = d.swing(-self.angle, ctx.hinge_radius) @ self.loop.sync()  # the unturned hand, door closed
         self.best, self.best_t = None, ctx.clock.now()
-        if self.reach < self.target - self.angle - 1e-3:
+        if self.reach < self.target - self.angle - 1e-3:  # (rounding)
             # the arm runs out of reach before the door gets there: pull to the end of the reach
             self.target, self.cut = self.angle + self.reach, self.target
 
     def _there(self) -> bool:
+        cfg = self.ctx.cfg
         if self.opening:
-            return max(self.angle, self.held) >= self.target - 0.005
-        return self.angle <= self.target + 0.01 and self.held <= 0.01
+            return max(self.angle, self.held) >= self.target - cfg.pull.there
+        return self.angle <= self.target + cfg.close.there and self.held <= cfg.close.there
 
     def _confirm(self) -> bool:
         """At the target: hold the door still, and go on (True) where the panel says it is short."""
@@ -155,9 +157,9 @@ class Swing:
         ctx.arm.chain.stop()
         # hold on until the door is still: a door let go while it swings coasts on, into the arm or
         # shut (the stopped hand absorbs its momentum through the grasp)
-        ctx.clock.sleep(cfg.settle_s)
+        ctx.clock.sleep(cfg.pull.settle_s)
         self.angle = self._read()
-        if self.opening and self.angle < self.target - cfg.pull_confirm_tol and self.checks < cfg.pull_confirms:
+        if self.opening and self.angle < self.target - cfg.pull.confirm_tol and self.checks < cfg.pull.confirms:
             # the hand said the door was there, the panel says it is not: what the hand's turn is
             # measured from was off. Measure it from the panel from here on, and pull on
             self.checks += 1
@@ -166,7 +168,7 @@ class Swing:
             return True
         if self._extends():
             self._extend()
-            if self.reach > 0.005:
+            if self.reach > cfg.pull.reach_left:
                 self.target, self.checks = self.angle + min(self.reach, (self.cut or self.target) - self.angle), 0
                 return True
         return False
@@ -179,30 +181,30 @@ class Swing:
         self.angle = self._read()
         if self._extends():
             self._extend()
-            if self.reach > 0.005:
+            if self.reach > cfg.pull.reach_left:
                 self.target = self.angle + min(self.reach, (self.cut or self.target) - self.angle)
                 return True
-        if self.opening and self.angle >= cfg.open_enough - 0.02:  # as the end of the reach is judged
+        if self.opening and self.angle >= cfg.pull.open_enough - cfg.pull.open_slack:  # as the reach's end is judged
             return False
-        if not self.opening and self.angle <= 0.03:
+        if not self.opening and self.angle <= cfg.close.shut:
             return False
         self.loop.wbc.config.max_linear_speed = self.speed0
         deg = math.degrees(self.angle)
-        if self.stage is Stage.TUG and self.angle < cfg.tug_min_angle:
+        if self.stage is Stage.TUG and self.angle < cfg.pull.tug_min_angle:
             raise PhaseError(f"the door did not move under a pull (panel at {deg:.1f} deg): "
                              f"{held.latched_why(ctx)}", retry=True)
         if self.stage is Stage.TUG:  # a door that moved is not latched: the hand did not keep up with it
             raise PhaseError(f"the door moved to {deg:.1f} deg, then stopped before the "
-                             f"hand had pulled it {100 * cfg.tug_distance:.0f} cm", retry=True)
-        why = "stalled" if self.now - self.best_t > cfg.pull_stall_s else "timed out"
+                             f"hand had pulled it {100 * cfg.pull.tug_distance:.0f} cm", retry=True)
+        why = "stalled" if self.now - self.best_t > cfg.pull.stall_s else "timed out"
         raise PhaseError(f"the door stopped at {deg:.1f} deg ({why}), target {math.degrees(self.target):.0f} deg")
 
     def _advance(self) -> None:
         """One tick along the arc: the measured hand turned a little further about the hinge."""
         ctx, cfg = self.ctx, self.ctx.cfg
-        lead = self.sign * min(cfg.pull_lead, cfg.pull_speed * 0.25)
+        lead = self.sign * min(cfg.pull.lead, cfg.pull.speed * cfg.pull.lead_time)
         if not self.opening:
-            lead = -min(cfg.pull_lead, max(self.held, 0.004))
+            lead = -min(cfg.pull.lead, max(self.held, cfg.close.lead_min))
         T_goal = ctx.door.swing(lead, ctx.hinge_radius) @ self.T_now
         res = self.loop.wbc.step_pose(T_goal, limit_speed=True)
         if not res.ok:
@@ -217,9 +219,9 @@ class Swing:
         ctx.door_angle = self.angle
         wbc.config.max_linear_speed = self.speed0
         wbc.set_posture_weight(wbc.config.posture_weight)
-        if self.opening and self.angle < cfg.open_enough - 0.02:
+        if self.opening and self.angle < cfg.pull.open_enough - cfg.pull.open_slack:
             raise PhaseError(f"the arm can follow the door only to {math.degrees(self.angle):.1f} deg "
-                             f"(needs {math.degrees(cfg.open_enough):.0f}): the rest of the arc is out of reach")
+                             f"(needs {math.degrees(cfg.pull.open_enough):.0f}): the rest of the arc is out of reach")
         lever = (f", lever let back {math.degrees(ctx.unturned_by):.0f} of {math.degrees(ctx.turned):.0f} deg"
                  if self.opening else "")
         return (f"door at {math.degrees(self.angle):.1f} deg (panel), hand says {math.degrees(self.held):.1f}, "
@@ -243,15 +245,15 @@ class Swing:
         Not where it is open enough: pulled on from there, a wrist went past its limit."""
         ctx, cfg = self.ctx, self.ctx.cfg
         return (self.opening and self.stage is Stage.FOLLOW
-                and self.angle < min(self.cut or self.target, cfg.open_enough) - 0.01
-                and ctx.turned - ctx.unturned_by > cfg.unturn_final_leave + 0.02)
+                and self.angle < min(self.cut or self.target, cfg.pull.open_enough) - cfg.pull.extend_short
+                and ctx.turned - ctx.unturned_by > cfg.unturn.final_leave + cfg.pull.extend_room)
 
     def _extend(self) -> None:
         """FOLLOW -> EXTENDED: the lever let back to rest but for a few degrees leaves the wrist more of the
         arc; the pull then goes to the new end of the reach, not on to a stall at its edge."""
         ctx = self.ctx
         goal = self.cut or self.target
-        held.unturn(ctx, self.angle, leave=ctx.cfg.unturn_final_leave)
+        held.unturn(ctx, self.angle, leave=ctx.cfg.unturn.final_leave)
         self.angle = self._read()
         self.reach = plan.posture_for_arc(ctx, goal - self.angle)
         self.T_ref = ctx.door.swing(-self.angle, ctx.hinge_radius) @ self.loop.sync()

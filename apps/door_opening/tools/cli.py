@@ -23,6 +23,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--record", help="record the run to this MCAP file (opens in Foxglove)")
     p.add_argument("--gui", action="store_true", help="show the PyBullet window")
     p.add_argument("--step", action="store_true", help="wait for Enter before each phase (as the 2017 demo's clicks)")
+    p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                   help="change a parameter of the app, e.g. pull.speed=0.3 (see apps/door_opening/config.py); "
+                        "perception.NAME for the localizer's")
     p.add_argument("--json", help="write the episode report here")
     p.add_argument("--overview", help="write a third-person PNG of the end state here (simulation)")
 
@@ -74,10 +77,17 @@ def episode_runner(meta: Mapping[str, str], overrides: Mapping[str, Any], show_p
 
 def run(args: argparse.Namespace) -> int:
     from apps.door_opening import CLOSE_PHASES, OPEN_PHASES, DoorAppConfig, DoorOpeningApp
+    from romeo_sdk.cli.replay import parse_overrides
     from romeo_sdk.figures import write_figures
     from romeo_sdk.registry import open_robot
 
     from .scene import door_from_args
+
+    # the configuration first: a typo in --set is refused before anything opens or moves
+    overrides = parse_overrides(args.set)
+    if args.arm is not None:
+        overrides["arm"] = args.arm
+    config = DoorAppConfig.for_robot("romeo").with_overrides(overrides, where="--set")
 
     sim = args.backend.split("?")[0].split(":")[0] == "pybullet"
     uri = args.backend
@@ -99,8 +109,9 @@ def run(args: argparse.Namespace) -> int:
 
         if args.arm is not None and args.arm not in robot.arms:
             raise RomeoError(f"--arm {args.arm}: robot '{robot.profile.name}' has the arms {', '.join(robot.arms)}")
-        app = DoorOpeningApp(robot, DoorAppConfig(arm=args.arm), on_phase=on_phase,
-                             before_phase=before if args.step else None)
+        if robot.profile.name != config.robot:
+            config = DoorAppConfig.for_robot(robot.profile.name).with_overrides(overrides, where="--set")
+        app = DoorOpeningApp(robot, config, on_phase=on_phase, before_phase=before if args.step else None)
         result = app.run(close=args.close)
         bar.close()
         report = robot.hardware.replay_report()

@@ -28,6 +28,7 @@ def run(args: argparse.Namespace) -> int:
     from romeo_sdk.imaging import depth_to_colour, write_png
     from romeo_sdk.registry import open_robot
 
+    from ..config import DoorAppConfig
     from .scene import door_from_args
 
     spec = door_from_args(args)
@@ -45,7 +46,8 @@ def run(args: argparse.Namespace) -> int:
         prof, clock = robot.profile, robot.clock
         spec_arm = prof.arm_on(spec.robot.shoulder)  # the arm the door's placement is for
         head, arm, cam = robot.head, robot.arms[spec_arm.name], robot.camera
-        head.set_targets(prof.posture(spec_arm.posture_name("look_door"), head.joint_names), speed=0.5)
+        look = DoorAppConfig.for_robot(prof.name).postures[spec_arm.name]["look_door"]
+        head.set_targets({j: look[j] for j in head.joint_names if j in look}, speed=0.5)
         ready = prof.posture(spec_arm.posture_name("ready"), arm.joint_names)
         cam.set_resolution(args.resolution)
         total = 4.0

@@ -22,7 +22,7 @@ from romeo_sdk.world.door_spec import DoorSpec
 from ..config import DoorAppConfig
 
 #: rad: the door app's opening target, which the robot must be clear of
-SWING_ANGLE = DoorAppConfig().open_angle
+SWING_ANGLE = DoorAppConfig().pull.open_angle
 #: m: how near the panel swung to ``SWING_ANGLE`` may come to the robot at rest
 SWING_MARGIN = 0.01
 #: m: the farthest the robot steps back; a door needing more is refused, not silently made unreachable

@@ -40,16 +40,16 @@ def _busy(stop: threading.Event) -> None:
 
 @pytest.fixture(scope="module")
 def door_view():
-    """The first view of door 5 from its look posture in PyBullet, with the simulator's door plane."""
+    """A first view of door 3, the camera aimed at the handle in PyBullet, with the simulator's door plane."""
     from romeo_sdk.bench_plane import look_view
     from romeo_sdk.world.door_spec import DoorSpec
 
-    view = look_view(DoorSpec.random(5), seed=5)
+    view = look_view(DoorSpec.random(3), seed=3)
     return view.points, view.normal, view.d
 
 
 def test_fifty_calls_on_a_door_view_with_one_seed_give_one_answer_beside_busy_threads(door_view):
-    """open3d 0.20's seeded segment_plane gave 2 to 5 answers in 50 calls here on such views."""
+    """open3d 0.20's seeded segment_plane gave 5 to 7 answers in 50 calls on this view."""
     pts, n_true, d_true = door_view
     stop = threading.Event()
     workers = [threading.Thread(target=_busy, args=(stop,), daemon=True) for _ in range(2)]

@@ -47,9 +47,6 @@ class SeedRecipe:
     def run(self, close: bool = False) -> EpisodeResult:
         r, clock = self.robot, self.robot.clock
         arm = next(iter(r.arms.values()))
-        hand = next(iter(r.grippers.values()))
-        head = next(iter(r.heads.values()))
-        cam = next(iter(r.cameras.values()))
         res = EpisodeResult(success=False, door_angle_rad=None)
         t_sim0, w_sim0 = clock.now(), time.perf_counter()
 
@@ -63,41 +60,7 @@ class SeedRecipe:
                 self.on_phase(name, "ok", detail)
 
         try:
-            phase("look", lambda: (head.set_targets({k: v for k, v in LOOK_2017.items() if k in head.joint_names}),
-                                   clock.sleep(1.5)) and None)
-            loc = make_localizer("seed")
-            loc.reset(click=self.click)
-            est = {"T": None}
-
-            def localize():
-                for _ in range(5):
-                    frame = cam.read()
-                    e = loc.localize(frame)
-                    clock.sleep(0.05)
-                    if e.ok:
-                        est["T"] = frame.T_base_camera @ e.T_camera_handle
-                        return e.summary()
-                raise RomeoError(f"the 2017 localizer found no handle: {e.reason}")
-
-            phase("localize", localize)
-            ready = r.profile.postures.get("ready", {})
-            phase("approach", lambda: drive_to(arm, clock, {j: ready.get(j, 0.0) for j in arm.joint_names}) and None)
-            loop = ArmLoop(r)
-            R_hand = loop.sync()[:3, :3]
-            T = est["T"]
-            goal = make_T(R_hand, T[:3, 3] + T[:3, 2] * OFFSET_2017)
-            phase("pbvs", lambda: servo(loop, goal, PBVSConfig(timeout=5.0)).outcome)
-            for name, total, dur, ap in MOVES_2017:
-                if ap is not None:
-                    hand.set_aperture(ap)
-                twist = np.asarray(total, float) / dur
-                phase(name, lambda tw=twist, d=dur: loop.cartesian(tw, d, frame="wrist").outcome)
-            hand.set_aperture(0.5)
-            clock.sleep(0.5)
-            phase("release", lambda: None)
-            phase("retract", lambda: drive_to(arm, clock, {j: r.profile.postures.get("rest", {}).get(j, 0.0)
-                                                             for j in arm.joint_names}, timeout=5.0) and None)
-            hand.set_aperture(1.0)
+            self._steps(phase)
             res.success = True  # the recipe has no checks of its own: the evaluator judges it
         except RomeoError as e:
             res.failure_reason = str(e)
@@ -108,3 +71,46 @@ class SeedRecipe:
         res.sim_time_s = clock.now() - t_sim0
         res.wall_time_s = time.perf_counter() - w_sim0
         return res
+
+    def _steps(self, phase) -> None:
+        """The 2017 sequence, each step run (and recorded) by ``phase``."""
+        r, clock = self.robot, self.robot.clock
+        arm = next(iter(r.arms.values()))
+        hand = next(iter(r.grippers.values()))
+        head = next(iter(r.heads.values()))
+        phase("look", lambda: (head.set_targets({k: v for k, v in LOOK_2017.items() if k in head.joint_names}),
+                               clock.sleep(1.5)) and None)
+        est = {"T": None}
+        phase("localize", lambda: self._localize(est))
+        ready = r.profile.postures.get("ready", {})
+        phase("approach", lambda: drive_to(arm, clock, {j: ready.get(j, 0.0) for j in arm.joint_names}) and None)
+        loop = ArmLoop(r)
+        R_hand = loop.sync()[:3, :3]
+        T = est["T"]
+        goal = make_T(R_hand, T[:3, 3] + T[:3, 2] * OFFSET_2017)
+        phase("pbvs", lambda: servo(loop, goal, PBVSConfig(timeout=5.0)).outcome)
+        for name, total, dur, ap in MOVES_2017:
+            if ap is not None:
+                hand.set_aperture(ap)
+            twist = np.asarray(total, float) / dur
+            phase(name, lambda tw=twist, d=dur: loop.cartesian(tw, d, frame="wrist").outcome)
+        hand.set_aperture(0.5)
+        clock.sleep(0.5)
+        phase("release", lambda: None)
+        phase("retract", lambda: drive_to(arm, clock, {j: r.profile.postures.get("rest", {}).get(j, 0.0)
+                                                         for j in arm.joint_names}, timeout=5.0) and None)
+        hand.set_aperture(1.0)
+
+    def _localize(self, est: dict) -> str:
+        """The 2017 localizer, seeded by the operator's click, for up to five frames."""
+        cam, clock = next(iter(self.robot.cameras.values())), self.robot.clock
+        loc = make_localizer("seed")
+        loc.reset(click=self.click)
+        for _ in range(5):
+            frame = cam.read()
+            e = loc.localize(frame)
+            clock.sleep(0.05)
+            if e.ok:
+                est["T"] = frame.T_base_camera @ e.T_camera_handle
+                return e.summary()
+        raise RomeoError(f"the 2017 localizer found no handle: {e.reason}")

@@ -78,7 +78,6 @@ def episode_runner(meta: Mapping[str, str], overrides: Mapping[str, Any], show_p
 def run(args: argparse.Namespace) -> int:
     from apps.door_opening import CLOSE_PHASES, OPEN_PHASES, DoorAppConfig, DoorOpeningApp
     from romeo_sdk.cli.replay import parse_overrides
-    from romeo_sdk.figures import write_figures
     from romeo_sdk.registry import open_robot
 
     from .scene import door_from_args
@@ -88,13 +87,7 @@ def run(args: argparse.Namespace) -> int:
     if args.arm is not None:
         overrides["arm"] = args.arm
     config = DoorAppConfig.for_robot("romeo").with_overrides(overrides, where="--set")
-
-    sim = args.backend.split("?")[0].split(":")[0] == "pybullet"
-    uri = args.backend
-    if args.gui:
-        if not sim:
-            raise RomeoError("--gui needs the pybullet backend")
-        uri += ("&" if "?" in uri else "?") + "gui=1"
+    uri, sim = _backend_uri(args)
     spec = door_from_args(args) if sim else None
     seed = args.seed if args.seed is not None else (spec.seed or 0 if spec is not None else 0)
     if spec is not None:
@@ -115,15 +108,38 @@ def run(args: argparse.Namespace) -> int:
         result = app.run(close=args.close)
         bar.close()
         report = robot.hardware.replay_report()
-        truth = None
-        if robot.ground_truth is not None:  # the simulator's word, for the report only: the app never saw it
-            gt = robot.ground_truth
-            truth = {"hinge_rad": gt.hinge_angle(), "latched": gt.latched(), "handle_rad": gt.handle_angle(),
-                     "grasped": gt.grasped()}
-        if args.overview and robot.ground_truth is not None:
-            from romeo_sdk.imaging import write_png
+        truth = _truth(robot, args.overview)
+    _report(args, result, report, spec, truth)
+    return 0 if result.ok else 1
 
-            print(f"wrote {write_png(args.overview, robot.ground_truth.overview_image(960, 720))}")
+
+def _backend_uri(args: argparse.Namespace) -> tuple[str, bool]:
+    """The backend URI (with the window asked for, on PyBullet) and whether it is the simulator."""
+    sim = args.backend.split("?")[0].split(":")[0] == "pybullet"
+    uri = args.backend
+    if args.gui:
+        if not sim:
+            raise RomeoError("--gui needs the pybullet backend")
+        uri += ("&" if "?" in uri else "?") + "gui=1"
+    return uri, sim
+
+
+def _truth(robot, overview: str | None) -> dict | None:
+    """The simulator's word on how the episode ended, for the report only (the app never saw it)."""
+    gt = robot.ground_truth
+    if gt is None:
+        return None
+    if overview:
+        from romeo_sdk.imaging import write_png
+
+        print(f"wrote {write_png(overview, gt.overview_image(960, 720))}")
+    return {"hinge_rad": gt.hinge_angle(), "latched": gt.latched(), "handle_rad": gt.handle_angle(),
+            "grasped": gt.grasped()}
+
+
+def _report(args: argparse.Namespace, result, report, spec, truth: dict | None) -> None:
+    from romeo_sdk.figures import write_figures
+
     print(result.one_line())
     if report is not None:
         print(report.render())
@@ -136,4 +152,3 @@ def run(args: argparse.Namespace) -> int:
         write_figures(args.json, data)
     if args.record:
         print(f"wrote {args.record} (romeo inspect {args.record})")
-    return 0 if result.ok else 1

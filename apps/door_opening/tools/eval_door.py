@@ -94,9 +94,6 @@ def run_episode(seed: int, index: int, mode: str = "ours", close: bool = False,
                 mesh_dirs: tuple[str, ...] = ()) -> dict:
     from romeo_sdk.registry import open_robot
 
-    from ..app import DoorOpeningApp
-    from ..seed_recipe import SeedRecipe
-
     try:
         spec = door_for(seed, index, list(mesh_dirs))
     except DoorSpecError as e:  # no stance clear of this door's swing: a failed setup, not a lost batch
@@ -111,17 +108,7 @@ def run_episode(seed: int, index: int, mode: str = "ours", close: bool = False,
             if name == "retract" and event in ("ok", "failed"):
                 judged.update(_judge_open(robot, monitor))
 
-        if mode == "seed":
-            # the 2017 demo looked with its own head pose before the click
-            app = SeedRecipe(robot, on_phase=on_phase)
-            head = next(iter(robot.heads.values()))
-            from ..seed_recipe import LOOK_2017
-
-            head.set_targets({k: v for k, v in LOOK_2017.items() if k in head.joint_names})
-            robot.clock.sleep(1.5)
-            app.click = _click(robot)
-        else:
-            app = DoorOpeningApp(robot, on_phase=on_phase)
+        app = _app(robot, mode, on_phase)
         try:
             res = app.run(close=close)
         except RomeoError as e:  # never lose a batch to one door
@@ -137,22 +124,41 @@ def run_episode(seed: int, index: int, mode: str = "ours", close: bool = False,
         if close:
             row["close_success"] = bool(judged["success"] and gt.hinge_angle() < CLOSED_HINGE and gt.latched())
             row["final_hinge_rad"] = gt.hinge_angle()
-    # what went wrong, as ground truth sees it, when the app itself did not say
     if not row["success"] and not row["failed_phase"]:
-        why = []
-        if row["hinge_rad"] < OPEN_HINGE:
-            why.append(f"hinge {row['hinge_rad']:.2f} rad < {OPEN_HINGE}")
-        if not row["released"]:
-            why.append("handle still held")
-        if row["rest_error_rad"] > REST_TOLERANCE:
-            why.append(f"arm {row['rest_error_rad']:.2f} rad from rest")
-        if row["limit_violations"]:
-            why.append(f"limit: {row['limit_violations'][0]}")
-        if row["self_collisions"]:
-            why.append(f"self-collision: {row['self_collisions'][0]}")
-        row["failed_phase"] = "judged"
-        row["failure_reason"] = "; ".join(why)
+        row["failed_phase"], row["failure_reason"] = "judged", _judged_why(row)
     return row
+
+
+def _app(robot, mode: str, on_phase):
+    """The door app, or the 2017 recipe with the evaluator clicking on the handle as its operator did."""
+    from ..app import DoorOpeningApp
+    from ..seed_recipe import LOOK_2017, SeedRecipe
+
+    if mode != "seed":
+        return DoorOpeningApp(robot, on_phase=on_phase)
+    # the 2017 demo looked with its own head pose before the click
+    app = SeedRecipe(robot, on_phase=on_phase)
+    head = next(iter(robot.heads.values()))
+    head.set_targets({k: v for k, v in LOOK_2017.items() if k in head.joint_names})
+    robot.clock.sleep(1.5)
+    app.click = _click(robot)
+    return app
+
+
+def _judged_why(row: dict) -> str:
+    """What went wrong, as ground truth sees it, where the app itself did not say."""
+    why = []
+    if row["hinge_rad"] < OPEN_HINGE:
+        why.append(f"hinge {row['hinge_rad']:.2f} rad < {OPEN_HINGE}")
+    if not row["released"]:
+        why.append("handle still held")
+    if row["rest_error_rad"] > REST_TOLERANCE:
+        why.append(f"arm {row['rest_error_rad']:.2f} rad from rest")
+    if row["limit_violations"]:
+        why.append(f"limit: {row['limit_violations'][0]}")
+    if row["self_collisions"]:
+        why.append(f"self-collision: {row['self_collisions'][0]}")
+    return "; ".join(why)
 
 
 def _setup_failed(seed: int, index: int, mode: str, close: bool, mesh_dirs: tuple[str, ...], e: Exception) -> dict:

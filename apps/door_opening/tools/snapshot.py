@@ -21,14 +21,15 @@ def add_arguments(sp: argparse.ArgumentParser) -> None:
     sp.add_argument("--record", help="record the run to this MCAP file (opens in Foxglove)")
 
 
-def run(args: argparse.Namespace) -> int:
-    from tqdm import tqdm
+SETTLE_S = 4.0  # simulated seconds the scene is given before the snapshot
+HEAD_UP_S = 1.5  # the head comes up (and the localizer starts) this soon
+LOOK_EVERY_S = 0.25  # the localizer looks this often, as an app would
 
-    from romeo_sdk.control.posture import drive_to
+
+def run(args: argparse.Namespace) -> int:
     from romeo_sdk.imaging import depth_to_colour, write_png
     from romeo_sdk.registry import open_robot
 
-    from ..config import DoorAppConfig
     from .scene import door_from_args
 
     spec = door_from_args(args)
@@ -41,40 +42,9 @@ def run(args: argparse.Namespace) -> int:
         from romeo_sdk.perception import HandleLocalizer
 
         loc = HandleLocalizer()
-    est = None
     with open_robot(args.backend, world=spec, seed=args.seed, record=args.record) as robot:
-        prof, clock = robot.profile, robot.clock
-        spec_arm = prof.arm_on(spec.robot.shoulder)  # the arm the door's placement is for
-        head, arm, cam = robot.head, robot.arms[spec_arm.name], robot.camera
-        look = DoorAppConfig.for_robot(prof.name).postures[spec_arm.name]["look_door"]
-        head.set_targets({j: look[j] for j in head.joint_names if j in look}, speed=0.5)
-        ready = prof.posture(spec_arm.posture_name("ready"), arm.joint_names)
-        cam.set_resolution(args.resolution)
-        total = 4.0
-        with tqdm(total=total, desc="settling the scene", unit="sim s", file=sys.stderr,
-                  bar_format="{desc}: {n:.1f}/{total:.1f} {unit} |{bar}|", mininterval=0.5) as bar:
-            last_look = [-1.0]
-
-            def tick(_: float = 0.0) -> None:
-                nonlocal est
-                t = clock.now()
-                bar.update(max(0.0, min(t, total) - bar.n))
-                # the localizer looks every 0.25 s once the head is up, as an app would
-                if loc is not None and t >= 1.5 and t - last_look[0] >= 0.25:
-                    est = loc.localize(cam.read())
-                    last_look[0] = t
-
-            # the head comes up with the arm at rest, so the first look sees the handle alone;
-            # then the arm rises into view and the localizer keeps tracking
-            while clock.now() < 1.5:
-                clock.sleep(0.05)
-                tick()
-            if not args.arm_rest:
-                drive_to(arm, clock, ready, timeout=2.5, on_tick=tick)
-            while clock.now() < total:
-                clock.sleep(0.05)
-                tick()
-        frame = cam.read()
+        _settle(robot, spec, args, loc)
+        frame = robot.camera.read()
         k = frame.intrinsics
         paths = [
             write_png(out / "rgb.png", frame.rgb),
@@ -84,22 +54,7 @@ def run(args: argparse.Namespace) -> int:
         if gt is not None:
             paths.append(write_png(out / "overview.png", gt.overview_image(960, 720)))
         if loc is not None:
-            from romeo_sdk.perception.overlay import draw_estimate
-
-            est = loc.localize(frame)
-            print(f"handle: {est.summary()}")
-            T_true = None
-            if gt is not None:
-                from romeo_sdk.evaluation.handle_error import ground_truth_error
-                from romeo_sdk.geometry import inv_T
-
-                T_true = inv_T(frame.T_base_camera) @ gt.T_base_handle()
-                if est.ok:
-                    err = ground_truth_error(est, T_true)
-                    print(f"  vs ground truth: axis point {err['position_mm']:.1f} mm, "
-                          f"lever {err['axis_deg']:.1f} deg, door normal {err['normal_deg']:.2f} deg")
-            overlay = draw_estimate(frame.rgb, k, est.T_camera_handle, T_true, length=est.length or 0.1)
-            paths.append(write_png(out / "handle.png", overlay))
+            paths.append(_handle_png(loc, frame, gt, out / "handle.png"))
     valid = float((frame.depth == frame.depth).mean())
     print(f"camera {k.width}x{k.height}, fov {k.fov_deg[0]:.1f}x{k.fov_deg[1]:.1f} deg, "
           f"{100 * valid:.0f}% valid depth, t={frame.stamp:.2f} s")
@@ -107,3 +62,62 @@ def run(args: argparse.Namespace) -> int:
         print(f"wrote {p}")
     print(f"wrote {out / 'door.json'} (reproduce with --door {out / 'door.json'})")
     return 0
+
+
+def _settle(robot, spec, args: argparse.Namespace, loc) -> None:
+    """The head to the door app's look posture, the arm to ready (unless ``--arm-rest``), the localizer
+    tracking meanwhile: the head comes up with the arm at rest, so the first look sees the handle alone,
+    then the arm rises into view."""
+    from tqdm import tqdm
+
+    from romeo_sdk.control.posture import drive_to
+
+    from ..config import DoorAppConfig
+
+    prof, clock = robot.profile, robot.clock
+    spec_arm = prof.arm_on(spec.robot.shoulder)  # the arm the door's placement is for
+    head, arm, cam = robot.head, robot.arms[spec_arm.name], robot.camera
+    look = DoorAppConfig.for_robot(prof.name).postures[spec_arm.name]["look_door"]
+    head.set_targets({j: look[j] for j in head.joint_names if j in look}, speed=0.5)
+    ready = prof.posture(spec_arm.posture_name("ready"), arm.joint_names)
+    cam.set_resolution(args.resolution)
+    with tqdm(total=SETTLE_S, desc="settling the scene", unit="sim s", file=sys.stderr,
+              bar_format="{desc}: {n:.1f}/{total:.1f} {unit} |{bar}|", mininterval=0.5) as bar:
+        last_look = [-1.0]
+
+        def tick(_: float = 0.0) -> None:
+            t = clock.now()
+            bar.update(max(0.0, min(t, SETTLE_S) - bar.n))
+            if loc is not None and t >= HEAD_UP_S and t - last_look[0] >= LOOK_EVERY_S:
+                loc.localize(cam.read())
+                last_look[0] = t
+
+        while clock.now() < HEAD_UP_S:
+            clock.sleep(0.05)
+            tick()
+        if not args.arm_rest:
+            drive_to(arm, clock, ready, timeout=2.5, on_tick=tick)
+        while clock.now() < SETTLE_S:
+            clock.sleep(0.05)
+            tick()
+
+
+def _handle_png(loc, frame, gt, path: Path) -> Path:
+    """The handle estimate drawn over the camera image (the truth beside it, in a simulator)."""
+    from romeo_sdk.imaging import write_png
+    from romeo_sdk.perception.overlay import draw_estimate
+
+    est = loc.localize(frame)
+    print(f"handle: {est.summary()}")
+    T_true = None
+    if gt is not None:
+        from romeo_sdk.evaluation.handle_error import ground_truth_error
+        from romeo_sdk.geometry import inv_T
+
+        T_true = inv_T(frame.T_base_camera) @ gt.T_base_handle()
+        if est.ok:
+            err = ground_truth_error(est, T_true)
+            print(f"  vs ground truth: axis point {err['position_mm']:.1f} mm, "
+                  f"lever {err['axis_deg']:.1f} deg, door normal {err['normal_deg']:.2f} deg")
+    overlay = draw_estimate(frame.rgb, frame.intrinsics, est.T_camera_handle, T_true, length=est.length or 0.1)
+    return write_png(path, overlay)

@@ -117,6 +117,34 @@ def test_pose_limited_by_the_joint_limits_says_which(wbc):
     assert any("limit" in s for s in res.limiting), res.limiting
 
 
+def test_scoped_settings_come_back_however_the_block_ends(wbc):
+    q = _ready(wbc)
+    goal = None
+
+    def step() -> np.ndarray:
+        nonlocal goal
+        wbc.set_state(q)
+        if goal is None:
+            goal = wbc.T_base_tip()
+            goal[0, 3] += 0.2  # far: the speed limit decides the step
+        return wbc.step_pose(goal, limit_speed=True).velocities
+
+    before = step()
+    cfg0 = (wbc.config.max_linear_speed, wbc.config.return_speed, wbc.orientation_weight, wbc.posture_weight)
+    with pytest.raises(RuntimeError, match="the pull failed"):
+        with wbc.scoped(max_linear_speed=4 * cfg0[0], return_speed=0.0, orientation_weight=0.0):
+            wbc.set_posture_weight(5.0)  # a plan inside the block
+            assert np.linalg.norm(step()) > 1.5 * np.linalg.norm(before)
+            raise RuntimeError("the pull failed")
+    assert (wbc.config.max_linear_speed, wbc.config.return_speed, wbc.orientation_weight,
+            wbc.posture_weight) == cfg0
+    np.testing.assert_allclose(step(), before, atol=1e-9)
+    with pytest.raises(ControlError, match="max_linear_speed"):
+        with wbc.scoped(max_linear_speed=float("nan")):
+            pass
+    assert wbc.config.max_linear_speed == cfg0[0]
+
+
 def test_a_bounded_joint_stays_in_its_bound_and_clearing_restores_it(wbc):
     """The door app bounds the trunk so the other arm stays clear of a swinging panel."""
     lo0, hi0 = wbc.joint_range("TrunkYaw")

@@ -149,3 +149,43 @@ def test_the_cycle_finder_finds_a_cycle():
         assert any("romeo_sdk.errors" in c for c in _cycles())
     finally:
         GRAPH["romeo_sdk.errors"].discard("romeo_sdk.robot")
+
+
+def test_the_door_app_reads_in_small_pieces():
+    """No file of the door app over 400 lines, no function over 60: each phase, skill and table on a screen or two."""
+    long_files, long_functions = [], []
+    for name, path in MODULES.items():
+        if not name.startswith("apps.door_opening"):
+            continue
+        lines = path.read_text().splitlines()
+        if len(lines) > 400:
+            long_files.append(f"{name}: {len(lines)} lines")
+        for node in ast.walk(ast.parse("\n".join(lines))):
+            if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef) and node.end_lineno - node.lineno >= 60:
+                long_functions.append(f"{name}.{node.name}: {node.end_lineno - node.lineno + 1} lines")
+    assert not long_files and not long_functions, long_files + long_functions
+
+
+def test_apps_change_controller_settings_only_in_a_scoped_block():
+    """An app never assigns the controller's configuration in place: ``wbc.scoped(...)`` restores it on any exit."""
+    writes = []
+    for name, path in MODULES.items():
+        if not name.startswith("apps."):
+            continue
+        for node in ast.walk(ast.parse(path.read_text())):
+            targets = node.targets if isinstance(node, ast.Assign) else (
+                [node.target] if isinstance(node, ast.AugAssign | ast.AnnAssign) else [])
+            for t in targets:
+                for el in (t.elts if isinstance(t, ast.Tuple) else [t]):
+                    if (isinstance(el, ast.Attribute) and isinstance(el.value, ast.Attribute)
+                            and el.value.attr == "config"):
+                        writes.append(f"{name}:{node.lineno} sets .config.{el.attr}")
+    assert not writes, writes
+
+
+def test_the_settings_check_sees_an_in_place_write(monkeypatch, tmp_path):
+    bad = tmp_path / "bad.py"
+    bad.write_text("def f(loop):\n    speed, loop.wbc.config.return_speed = 1.0, 0.0\n")
+    monkeypatch.setitem(MODULES, "apps.bad", bad)
+    with pytest.raises(AssertionError, match=r"apps\.bad:2 sets \.config\.return_speed"):
+        test_apps_change_controller_settings_only_in_a_scoped_block()

@@ -69,6 +69,27 @@ def test_both_shared_mesh_handles():
         assert est.length == pytest.approx(0.08, abs=0.015)  # README: ~80 mm from the shaft axis
 
 
+@pytest.mark.parametrize("kind", ["lever", "mesh"])
+def test_a_short_lever_is_a_lever(kind):
+    """A lever 4-5 cm long (shorter than any handle the app was developed on) is found, not refused by a
+    shape bound: a procedural one, and a DoorGym mesh scaled down to a 5 cm reach."""
+    spec = DoorSpec.random(1)
+    if kind == "lever":
+        spec.handle.lever_length, expect = 0.045, 0.045
+    else:
+        dirs = mesh_handle_dirs()
+        if not dirs:
+            pytest.skip("../shared/handles is not beside this clone (set ROMEO_HANDLES)")
+        spec.handle.kind, spec.handle.mesh_dir = "mesh", str(dirs[0])
+        spec.handle.mesh_scale, expect = 0.000625, 0.08 * 0.625  # mm to m, then to five-eighths
+    seq, T_true = _head_camera_view(spec.validate(), 1)
+    _, est = _track(seq)
+    assert est.ok, est.summary()
+    err = ground_truth_error(est, T_true)
+    assert err["position_mm"] < 10.0 and err["axis_deg"] < 5.0, err
+    assert est.length == pytest.approx(expect, abs=0.012)
+
+
 def test_bare_door_is_no_handle():
     spec = DoorSpec.random(4)
     spec.handle.kind = "none"

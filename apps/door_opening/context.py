@@ -71,10 +71,10 @@ class DoorContext:
     on_tick: Callable[[str], None] | None = None  # every control tick, with the phase (tests inject faults)
     # ---- where the episode is: the machine
     phase: str = ""
-    # ---- the door as perceived. ``door``: the handle the hand works on (localize, pbvs; the close
-    # phases place it on the open door); ``closed_door``: it as perceived shut (close_approach keeps it)
+    # ---- the door as perceived, shut (localize, refined by pbvs): what the panel, the ways clear of it
+    # and the swings are measured from. ``open_handle``: the handle where the pull left it (close_approach)
     door: DoorGeometry | None = None
-    closed_door: DoorGeometry | None = None
+    open_handle: DoorGeometry | None = None
     # ---- the door as measured (skills.sense, the swing): its angle, and the hinge's distance
     door_angle: float | None = None
     hinge_radius: float = 0.75
@@ -94,6 +94,15 @@ class DoorContext:
     # tip, and the IK's way along the press; None while the close holds the handle
     press: tuple[np.ndarray, np.ndarray, float] | None = None
     q_press: list[dict[str, float]] = field(default_factory=list)
+
+    @property
+    def handle(self) -> DoorGeometry | None:
+        """The handle the hand works on: on the open door once the close has placed it, else the shut door's."""
+        return self.open_handle if self.open_handle is not None else self.door
+
+    @property
+    def closing(self) -> bool:
+        return self.open_handle is not None
 
 
 # ---------------------------------------------------------------- small shared helpers

@@ -16,7 +16,8 @@ from __future__ import annotations
 
 import math
 import os
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -177,6 +178,7 @@ class WholeBodyController:
         T = r.get_T_world_frame(self.arm.tip_frame)
         self.hand = s.add_frame_task(self.arm.tip_frame, T)
         self.hand.configure("hand", "soft", cfg.position_weight, cfg.orientation_weight)
+        self.orientation_weight, self.posture_weight = cfg.orientation_weight, cfg.posture_weight
         self.posture = s.add_joints_task()
         self.q_ref = {j: r.get_joint(j) for j in self.joint_names}
         self.posture.set_joints(dict(self.q_ref))
@@ -251,7 +253,8 @@ class WholeBodyController:
         """
         if not (math.isfinite(weight) and weight >= 0):
             raise ControlError(f"posture weight must be a finite number >= 0, got {weight}")
-        self.posture.configure("posture", "soft", float(weight))
+        self.posture_weight = float(weight)
+        self.posture.configure("posture", "soft", self.posture_weight)
 
     def set_orientation_weight(self, weight: float | None = None) -> None:
         """How much the hand's orientation counts against its position (``None``: the configured one).
@@ -262,7 +265,39 @@ class WholeBodyController:
         w = self.config.orientation_weight if weight is None else weight
         if not (math.isfinite(w) and w >= 0):
             raise ControlError(f"orientation weight must be a finite number >= 0, got {w}")
-        self.hand.configure("hand", "soft", self.config.position_weight, float(w))
+        self.orientation_weight = float(w)
+        self.hand.configure("hand", "soft", self.config.position_weight, self.orientation_weight)
+
+    @contextmanager
+    def scoped(self, *, max_linear_speed: float | None = None, return_speed: float | None = None,
+               orientation_weight: float | None = None, posture_weight: float | None = None
+               ) -> Iterator[WholeBodyController]:
+        """Change the controller's settings for one block; however the block is left, they come back.
+
+        A caller that raised the hand's speed for a pull and then failed would
+        otherwise leave the next retry, or the abort, moving at the pull's speed.
+        Settings changed inside the block (a plan that raises the posture
+        weight) are restored as well.
+        """
+        cfg = self.config
+        saved = (cfg.max_linear_speed, cfg.return_speed, self.orientation_weight, self.posture_weight)
+        for name, value in (("max_linear_speed", max_linear_speed), ("return_speed", return_speed)):
+            if value is not None:
+                if not (math.isfinite(value) and value >= 0):
+                    raise ControlError(f"{name} must be a finite number >= 0, got {value}")
+                setattr(cfg, name, float(value))
+        try:
+            if orientation_weight is not None:
+                self.set_orientation_weight(orientation_weight)
+            if posture_weight is not None:
+                self.set_posture_weight(posture_weight)
+            yield self
+        finally:
+            cfg.max_linear_speed, cfg.return_speed = saved[0], saved[1]
+            if self.orientation_weight != saved[2]:
+                self.set_orientation_weight(saved[2])
+            if self.posture_weight != saved[3]:
+                self.set_posture_weight(saved[3])
 
     def hull_points(self, link: str) -> np.ndarray:
         """Vertices (N x 3, in the link's own frame) of the convex hull the QP keeps ``link`` out of

@@ -28,7 +28,9 @@ from romeo_sdk.perception.estimate import DoorPlane
 
 @dataclass(frozen=True)
 class LeverLimits:
-    length_min: float = 0.06  # m, axis to free end (the handle range: 6-20 cm)
+    # m, axis to free end: what a door lever can physically be (a short one still spans a hand's
+    # grip, about 4 cm; a long one stays within a door's inset), not the range of the handles at hand
+    length_min: float = 0.04
     length_max: float = 0.20
     extent_max: float = 0.26  # m, whole cluster along its major axis
     width_max: float = 0.05  # m, a grip (or its hub) is narrower than this

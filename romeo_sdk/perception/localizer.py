@@ -10,7 +10,7 @@ Pipeline (all on the organised depth image, see ``depth.py``):
    (detection) or at full resolution in a region of interest around the
    tracked handle; connected components in the image.
 3. Each component is tested as a lever (``lever.py``): extent, width,
-   elongation, lever length 6-20 cm, and the door behind it. Zero candidates
+   elongation, lever length 4-20 cm, and the door behind it. Zero candidates
    is ``no_handle``; two or more without a track to choose by is ``ambiguous``.
 4. While tracking, only pixels at the tracked grip's stand-off, within a lever
    length of the tracked axis, are used; among them, the lever is the dominant
@@ -42,7 +42,8 @@ from romeo_sdk.perception.se3_filter import SE3Filter, SE3FilterConfig
 
 @dataclass
 class LocalizerConfig:
-    protrusion_min: float = 0.02  # m in front of the door plane
+    # m in front of the door plane: a grip from 2 cm (a finger's room) to 12 cm off the door
+    protrusion_min: float = 0.02
     protrusion_max: float = 0.12
     plane_threshold: float = 0.01  # m, RANSAC and refit inlier distance
     ransac_iterations: int = 200

@@ -109,7 +109,7 @@ class DoorSpec:
             (h.turn in ("down", "up"), f"handle.turn must be down|up, not {h.turn!r}"),
             (0.3 <= h.height <= 1.8, f"handle.height {h.height} m outside 0.3-1.8"),
             (0.03 <= h.inset < self.width / 2, f"handle.inset {h.inset} m outside 0.03-width/2"),
-            (0.05 <= h.lever_length <= 0.25, f"handle.lever_length {h.lever_length} outside 0.05-0.25"),
+            (0.04 <= h.lever_length <= 0.25, f"handle.lever_length {h.lever_length} outside 0.04-0.25"),
             (0.008 <= h.grip_diameter <= 0.05, f"handle.grip_diameter {h.grip_diameter} outside 0.008-0.05"),
             (0.015 <= h.standoff <= 0.15, f"handle.standoff {h.standoff} outside 0.015-0.15"),
             (0 < self.latch.unlock_angle < self.latch.handle_max_angle <= math.pi / 2,

@@ -27,5 +27,5 @@ class Approach(Phase):
         loop = cx.loop(ctx)
         loop.sync()
         loop.wbc.reset_posture(ctx.q_plan[min(2, len(ctx.q_plan) - 1)])  # the plan's grasp configuration
-        moves.move(ctx, plan.pregrasp_pose(ctx, ctx.door), "pre-grasp pose", tol_pos=ac.pregrasp_tol_m)
+        moves.move(ctx, plan.pregrasp_pose(ctx, ctx.handle), "pre-grasp pose", tol_pos=ac.pregrasp_tol_m)
         return Outcome(planned)

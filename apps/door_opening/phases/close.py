@@ -24,16 +24,13 @@ class CloseApproach(Phase):
 
     def execute(self, ctx: DoorContext) -> Outcome:
         """The handle where the pull left it; a new plan for grasping it there and pushing it shut."""
-        if ctx.closed_door is None:
-            ctx.closed_door = ctx.door
-        # the handle is placed from the closed door every time (a retry must not swing it twice),
-        # at the door's angle measured now: a grasp that missed may have nudged the door
-        ctx.door = ctx.closed_door
+        # the handle is placed from the shut door at the door's angle measured now (a grasp
+        # that missed may have nudged the door)
         try:
             sense.read_door(ctx, DoorAngleMeter(ctx.door))
         except PhaseError:
             pass  # the panel is hidden: the angle the door was let go at stands
-        ctx.door = swing.open_door(ctx)
+        ctx.open_handle = swing.open_door(ctx)
         angle = ctx.door_angle or 0.0
         ctx.press = None
         try:
@@ -43,7 +40,6 @@ class CloseApproach(Phase):
                 raise
             cx.event(ctx, "close_approach", "note", f"{e.reason}: the fist will press the panel shut instead")
             ctx.arm.chain.stop()
-            ctx.door = ctx.closed_door
             try:
                 return Outcome(f"{e.reason}; instead {press.approach_press(ctx, angle)}")
             except PhaseError as e2:
@@ -54,17 +50,12 @@ def _approach_grasp(ctx: DoorContext, angle: float) -> str:
     planned = plan.plan(ctx, arc=tuple(-share * angle for share in ctx.cfg.close.arc), turn=False,
                         back=ctx.cfg.close.pregrasp_back)
     hand.open_hand(ctx, ctx.arm.grip_spec.preshape_aperture)
-    T_pre = plan.pregrasp_pose(ctx, ctx.door, ctx.cfg.close.pregrasp_back)
+    T_pre = plan.pregrasp_pose(ctx, ctx.handle, ctx.cfg.close.pregrasp_back)
     # the planned pre-grasp configuration, in joint space (an IK from the arm at rest often
-    # stalls short of it), by a way that clears the open panel; the panel check swings the
-    # closed door by the door's angle itself
-    open_door, ctx.door = ctx.door, ctx.closed_door
-    try:
-        ways.drive_clear(ctx, ctx.q_plan[0], "pre-grasp pose on the open door")
-    finally:
-        ctx.door = open_door
+    # stalls short of it), by a way that clears the open panel
+    ways.drive_clear(ctx, ctx.q_plan[0], "pre-grasp pose on the open door")
     moves.ik_move(ctx, T_pre, "pre-grasp pose on the open door")
-    moves.ik_move(ctx, plan.over_pose(ctx, ctx.door), "over the handle of the open door")
+    moves.ik_move(ctx, plan.over_pose(ctx, ctx.handle), "over the handle of the open door")
     return planned
 
 
@@ -74,7 +65,7 @@ class CloseGrasp(Phase):
     def execute(self, ctx: DoorContext) -> Outcome:
         if ctx.press is not None:
             return Outcome("nothing to hold: the fist presses the panel")
-        moves.ik_move(ctx, plan.over_pose(ctx, ctx.door), "over the handle of the open door")
+        moves.ik_move(ctx, plan.over_pose(ctx, ctx.handle), "over the handle of the open door")
         return Outcome(grasp_grip(ctx))
 
 

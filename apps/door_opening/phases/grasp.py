@@ -19,7 +19,7 @@ class Over(Phase):
 
     def execute(self, ctx: DoorContext) -> Outcome:
         hand.open_hand(ctx, ctx.arm.grip_spec.preshape_aperture)
-        moves.ik_move(ctx, plan.over_pose(ctx, ctx.door), "over the handle")
+        moves.ik_move(ctx, plan.over_pose(ctx, ctx.handle), "over the handle")
         return Outcome("palm over the grip")
 
 
@@ -33,7 +33,7 @@ class Grasp(Phase):
 def grasp_grip(ctx: DoorContext) -> str:
     """Onto the grip, closing while pressing; the hand's pose on it is kept (``T_grasp``)."""
     gc = ctx.cfg.grasp
-    T_g = plan.grasp_pose(ctx, ctx.door)
+    T_g = plan.grasp_pose(ctx, ctx.handle)
     moves.ik_move(ctx, T_g, "onto the grip")
     ctx.arm.hand.set_aperture(0.0, speed=1.0)
     # never press the fingers into the door: only what the clearance leaves

@@ -15,7 +15,6 @@ class Push(Phase):
     name = "push"
 
     def execute(self, ctx: DoorContext) -> Outcome:
-        ctx.door = ctx.closed_door
         if ctx.press is None:
             try:
                 return Outcome(swing.swing(ctx, ctx.cfg.close.angle, opening=False))

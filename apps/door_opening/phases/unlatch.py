@@ -24,9 +24,9 @@ class Unlatch(Phase):
         angle = ctx.turn_plan
         T0 = cx.loop(ctx).sync()
         d = ctx.door
-        plan.posture_toward(ctx, d.turn(angle) @ T0)
-        held.turn_lever(ctx, angle, T0)
-        cx.loop(ctx).wbc.set_posture_weight(cx.loop(ctx).wbc.config.posture_weight)
+        with cx.loop(ctx).wbc.scoped():  # the turn's plan draws the QP for the turn only
+            plan.posture_toward(ctx, d.turn(angle) @ T0)
+            held.turn_lever(ctx, angle, T0)
         # the lever angle, as perceived; the held hand's turn when the hand hides the lever
         frame = sense.read_frame(ctx)
         est = ctx.localizer.localize(frame)

@@ -41,13 +41,12 @@ def rotate_held(ctx: DoorContext, axis: np.ndarray, point: np.ndarray, angle: fl
     turn = _Turn(ctx, axis, point, angle, T0, duration, yield_room)
     # a joint past its bound stays there, no further: brought back at the QP's return speed
     # while the lever holds the hand, it is fought back by the rest of the arm, and the turn stalls
-    return_speed, loop.wbc.config.return_speed = loop.wbc.config.return_speed, 0.0
     try:
-        why = None
-        while why is None:
-            why = turn.step()
+        with loop.wbc.scoped(return_speed=0.0):
+            why = None
+            while why is None:
+                why = turn.step()
     finally:
-        loop.wbc.config.return_speed = return_speed
         ctx.arm.chain.stop()
     return turn.turned, why
 

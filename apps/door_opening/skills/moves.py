@@ -45,12 +45,12 @@ def ik_move(ctx: DoorContext, T_goal: np.ndarray, what: str, rot_weight: float =
         raise PhaseError(f"{what}: out of reach ({1000 * pe:.0f} mm, {math.degrees(oe):.0f} deg short)")
     q_goal = ctx.ik.positions(ctx.arm.chain.joint_names)
     guard = None
-    if (ctx.door_angle or 0.0) > m.guard_open_from and ctx.closed_door is not None:
+    if (ctx.door_angle or 0.0) > m.guard_open_from and ctx.closing:
         # beside an open door, stop before the arm or the hand would enter the perceived panel
-        floor = np.minimum(0.0, panel.panel_gaps(ctx, cx.arm_q(ctx), door=ctx.closed_door)) - m.guard_slack
+        floor = np.minimum(0.0, panel.panel_gaps(ctx, cx.arm_q(ctx), door=ctx.door)) - m.guard_slack
 
         def guard(_t: float) -> None:
-            if np.any(panel.panel_gaps(ctx, cx.arm_q(ctx), door=ctx.closed_door) < floor):
+            if np.any(panel.panel_gaps(ctx, cx.arm_q(ctx), door=ctx.door) < floor):
                 ctx.arm.chain.stop()
                 raise PhaseError(f"{what}: the way there would enter the open panel; the arm stopped")
     if not drive_to(ctx.arm.chain, ctx.clock, q_goal, timeout=timeout, tolerance=m.joint_tolerance, on_tick=guard):
@@ -168,8 +168,7 @@ def straight_off(ctx: DoorContext, offsets: list[np.ndarray], what: str) -> None
         n = max(1, math.ceil(dist / m.straight_step))
         # the open hand may turn on the way (a wrist the pull left at its limits could not
         # back off otherwise); the panel guard watches where the fingers go
-        loop.wbc.set_orientation_weight(m.retreat_orientation_weight)
-        try:
+        with loop.wbc.scoped(orientation_weight=m.retreat_orientation_weight):
             for k in range(1, n + 1):
                 goal = T0.copy()
                 goal[:3, 3] += off * (k / n)
@@ -181,8 +180,6 @@ def straight_off(ctx: DoorContext, offsets: list[np.ndarray], what: str) -> None
                     break
             else:
                 return
-        finally:
-            loop.wbc.set_orientation_weight()
         made = float((loop.sync()[:3, 3] - T0[:3, 3]) @ off) / max(dist, 1e-9)
         if made >= m.straight_min_share * dist:
             return

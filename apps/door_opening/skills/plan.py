@@ -80,7 +80,7 @@ def _task_poses(ctx: DoorContext, task: _Task, frac: float, c: np.ndarray, tilt:
                 ) -> list[list[np.ndarray]] | None:
     """The hand's poses over the task for one candidate (each a list of options), or ``None`` where the
     open hand would not fit between the grip and the door."""
-    cfg, d = ctx.cfg, ctx.door
+    cfg, d = ctx.cfg, ctx.handle
     T_g = d.grasp_pose(frac, tilt, c, yaw)
     T_over = DoorGeometry.offset_pose(T_g, palm_out=cfg.approach.over_height)
     if min(clearance(ctx, T_over), clearance(ctx, T_g)) < cfg.plan.finger_clearance:
@@ -122,7 +122,7 @@ def _adopt(ctx: DoorContext, task: _Task, best) -> str:
     """The winning candidate becomes the episode's grasp and plan; one that does not reach enough is refused."""
     if best is None:
         raise PhaseError(f"the open hand cannot fit between the grip and the door "
-                         f"(stand-off {100 * ctx.door.standoff:.1f} cm) in any planned orientation")
+                         f"(stand-off {100 * ctx.handle.standoff:.1f} cm) in any planned orientation")
     (reached, turned, _), ctx.grasp.fraction, ctx.grasp.center, ctx.grasp.tilt, ctx.grasp.yaw, sols = best
     if task.turn:
         ctx.turn_plan = turned or ctx.cfg.turn.angle
@@ -142,12 +142,12 @@ def _adopt(ctx: DoorContext, task: _Task, best) -> str:
 
 
 def clearance(ctx: DoorContext, T_tip: np.ndarray) -> float:
-    """Smallest distance of the pre-shaped hand in front of the (closed) door face at ``T_tip``."""
+    """Smallest distance of the pre-shaped hand in front of the face of the door the hand works on at ``T_tip``."""
     pts = np.asarray(ctx.arm.grip_spec.preshape_points, float).reshape(-1, 3)
     if len(pts) == 0:
         return math.inf
     P = pts @ T_tip[:3, :3].T + T_tip[:3, 3]
-    return float(np.min((P - ctx.door.axis_point) @ ctx.door.normal))
+    return float(np.min((P - ctx.handle.axis_point) @ ctx.handle.normal))
 
 
 def grasp_pose(ctx: DoorContext, door: DoorGeometry, tilt: float | None = None, yaw: float | None = None) -> np.ndarray:

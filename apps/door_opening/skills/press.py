@@ -23,7 +23,7 @@ def can_press(ctx: DoorContext) -> bool:
 def press_pose(ctx: DoorContext, angle: float, depth: float) -> np.ndarray:
     """Tip pose with the fist's foremost point ``depth`` m inside the panel swung to ``angle``."""
     R, P, front = ctx.press
-    d = ctx.closed_door
+    d = ctx.door
     return d.swing(angle, ctx.hinge_radius) @ make_T(R, P + d.normal * (front - depth))
 
 
@@ -35,7 +35,7 @@ def plan_press(ctx: DoorContext, angle: float) -> str:
     needed, so the point can sit nearer the hinge, where the open panel
     has come less far toward the body.
     """
-    cfg, d = ctx.cfg, ctx.closed_door
+    cfg, d = ctx.cfg, ctx.door
     corners = hand.fist_corners(ctx)
     tip, joints = cx.loop(ctx).wbc.arm.tip_frame, ctx.arm.chain.joint_names
     start = {**cx.arm_q(ctx), **arms.posture(ctx, "ready")}
@@ -110,7 +110,7 @@ def press_shut(ctx: DoorContext) -> str:
         stopped = e.reason
     ctx.arm.chain.stop()
     ctx.clock.sleep(cfg.pull.settle_s)
-    angle = sense.read_door(ctx, DoorAngleMeter(ctx.closed_door))
+    angle = sense.read_door(ctx, DoorAngleMeter(ctx.door))
     if angle > cfg.close.shut:
         raise PhaseError(f"the door stopped at {math.degrees(angle):.1f} deg under the fist"
                          + (f" ({stopped})" if stopped else ""))

@@ -67,14 +67,17 @@ class Swing:
         if opening:
             ctx.unturned_by = 0.0
             panel.bound_body_joints(ctx, target + cfg.pull.body_bound_past)
-        self.reach = plan.posture_for_arc(ctx, target - self.angle)
-        wbc = self.loop.wbc
-        self.speed0 = wbc.config.max_linear_speed
-        wbc.config.max_linear_speed = max(self.speed0, cfg.pull.speed * ctx.hinge_radius)
         self.now, self.T_now, self.held = self.t0, self.T_ref, 0.0
 
     # ------------------------------------------------------------ the loop
     def run(self) -> str:
+        """The swing, at the pull's hand speed and drawn by the arc's plan; both end with it, however it ends."""
+        wbc, cfg = self.loop.wbc, self.ctx.cfg
+        with wbc.scoped(max_linear_speed=max(wbc.config.max_linear_speed, cfg.pull.speed * self.ctx.hinge_radius)):
+            self.reach = plan.posture_for_arc(self.ctx, self.target - self.angle)
+            return self._swing()
+
+    def _swing(self) -> str:
         while True:
             self._measure()
             self._tug()
@@ -188,7 +191,6 @@ class Swing:
             return False
         if not self.opening and self.angle <= cfg.close.shut:
             return False
-        self.loop.wbc.config.max_linear_speed = self.speed0
         deg = math.degrees(self.angle)
         if self.stage is Stage.TUG and self.angle < cfg.pull.tug_min_angle:
             raise PhaseError(f"the door did not move under a pull (panel at {deg:.1f} deg): "
@@ -215,10 +217,8 @@ class Swing:
         hand.check_grasp(ctx)
 
     def _finish(self) -> str:
-        ctx, cfg, wbc = self.ctx, self.ctx.cfg, self.loop.wbc
+        ctx, cfg = self.ctx, self.ctx.cfg
         ctx.door_angle = self.angle
-        wbc.config.max_linear_speed = self.speed0
-        wbc.set_posture_weight(wbc.config.posture_weight)
         if self.opening and self.angle < cfg.pull.open_enough - cfg.pull.open_slack:
             raise PhaseError(f"the arm can follow the door only to {math.degrees(self.angle):.1f} deg "
                              f"(needs {math.degrees(cfg.pull.open_enough):.0f}): the rest of the arc is out of reach")

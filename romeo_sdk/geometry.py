@@ -1,4 +1,4 @@
-"""Rigid transforms as 4x4 numpy arrays.
+"""Rigid transforms as 4x4 numpy arrays; the SO(3) maths is pinocchio's.
 
 Naming: ``T_a_b`` is frame b expressed in frame a, so ``p_a = T_a_b @ p_b`` and
 ``T_a_c = T_a_b @ T_b_c``. Quaternions follow PyBullet's (x, y, z, w) order.
@@ -10,6 +10,7 @@ import math
 from collections.abc import Sequence
 
 import numpy as np
+import pinocchio as pin
 
 
 def make_T(R: np.ndarray | None = None, p: Sequence[float] | np.ndarray | None = None) -> np.ndarray:
@@ -48,41 +49,25 @@ def rot_z(a: float) -> np.ndarray:
 
 def rpy_to_R(rpy: Sequence[float]) -> np.ndarray:
     """URDF convention: fixed-axis roll, pitch, yaw, i.e. R = Rz(yaw) Ry(pitch) Rx(roll)."""
-    r, p, y = rpy
-    return rot_z(y) @ rot_y(p) @ rot_x(r)
+    r, p, y = (float(v) for v in rpy)
+    return pin.rpy.rpyToMatrix(r, p, y)
 
 
 def quat_to_R(q_xyzw: Sequence[float]) -> np.ndarray:
-    x, y, z, w = q_xyzw
-    n = x * x + y * y + z * z + w * w
-    s = 2.0 / n if n > 0 else 0.0
-    return np.array(
-        [
-            [1 - s * (y * y + z * z), s * (x * y - z * w), s * (x * z + y * w)],
-            [s * (x * y + z * w), 1 - s * (x * x + z * z), s * (y * z - x * w)],
-            [s * (x * z - y * w), s * (y * z + x * w), 1 - s * (x * x + y * y)],
-        ]
-    )
+    """Rotation matrix of a quaternion (x, y, z, w), normalised first (PyBullet's are, to float precision)."""
+    x, y, z, w = (float(v) for v in q_xyzw)
+    q = pin.Quaternion(w, x, y, z)
+    if q.norm() == 0:
+        raise ValueError("the zero quaternion is no rotation")
+    return q.normalized().toRotationMatrix()
 
 
 def R_to_quat(R: np.ndarray) -> np.ndarray:
-    """Rotation matrix to a unit quaternion (x, y, z, w), numerically safe branch choice."""
-    m = R
-    tr = m[0, 0] + m[1, 1] + m[2, 2]
-    if tr > 0:
-        s = 2.0 * np.sqrt(tr + 1.0)
-        q = [(m[2, 1] - m[1, 2]) / s, (m[0, 2] - m[2, 0]) / s, (m[1, 0] - m[0, 1]) / s, 0.25 * s]
-    elif m[0, 0] > m[1, 1] and m[0, 0] > m[2, 2]:
-        s = 2.0 * np.sqrt(1.0 + m[0, 0] - m[1, 1] - m[2, 2])
-        q = [0.25 * s, (m[0, 1] + m[1, 0]) / s, (m[0, 2] + m[2, 0]) / s, (m[2, 1] - m[1, 2]) / s]
-    elif m[1, 1] > m[2, 2]:
-        s = 2.0 * np.sqrt(1.0 + m[1, 1] - m[0, 0] - m[2, 2])
-        q = [(m[0, 1] + m[1, 0]) / s, 0.25 * s, (m[1, 2] + m[2, 1]) / s, (m[0, 2] - m[2, 0]) / s]
-    else:
-        s = 2.0 * np.sqrt(1.0 + m[2, 2] - m[0, 0] - m[1, 1])
-        q = [(m[0, 2] + m[2, 0]) / s, (m[1, 2] + m[2, 1]) / s, 0.25 * s, (m[1, 0] - m[0, 1]) / s]
-    q = np.asarray(q)
-    return q / np.linalg.norm(q)
+    """Rotation matrix to a unit quaternion (x, y, z, w)."""
+    q = pin.Quaternion(np.asarray(R, dtype=float))
+    q.normalize()
+    xyzw = np.array(q.coeffs())
+    return -xyzw if xyzw[3] < 0 else xyzw  # one of the two: w >= 0
 
 
 def pose_to_T(pos: Sequence[float], quat_xyzw: Sequence[float]) -> np.ndarray:
@@ -94,36 +79,37 @@ def T_to_pose(T: np.ndarray) -> tuple[list[float], list[float]]:
 
 
 def so3_exp(w: Sequence[float] | np.ndarray) -> np.ndarray:
-    """Rotation matrix of an axis-angle vector (Rodrigues)."""
-    w = np.asarray(w, dtype=float)
-    th = float(np.linalg.norm(w))
-    if th < 1e-12:
-        return np.eye(3)
-    k = w / th
-    K = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
-    return np.eye(3) + np.sin(th) * K + (1 - np.cos(th)) * (K @ K)
+    """Rotation matrix of an axis-angle vector (pinocchio's ``exp3``)."""
+    return pin.exp3(np.asarray(w, dtype=float).reshape(3))
 
 
 def so3_log(R: np.ndarray) -> np.ndarray:
-    """Axis-angle vector of a rotation matrix, stable near 0 and near pi."""
-    # scalar maths on Python floats: the control loop calls this thousands of times an episode, and
-    # numpy's per-call overhead on a scalar was most of its cost (libm's acos may differ from numpy's
-    # by an ulp: a run and its replay use the same code, so they still agree bit for bit)
-    c = (float(R[0, 0]) + float(R[1, 1]) + float(R[2, 2]) - 1.0) / 2.0
-    if math.isnan(c):
-        return np.full(3, np.nan)  # a NaN in stays a NaN out, never a made-up rotation
-    th = math.acos(min(1.0, max(-1.0, c)))
-    if th < 1e-9:
-        return np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]]) / 2.0
-    if np.pi - th < 1e-6:
-        # axis from the symmetric part: R = 2kk^T - I at pi
-        k = np.sqrt(np.maximum((np.diag(R) + 1.0) / 2.0, 0.0))
-        i = int(np.argmax(k))
-        k[(i + 1) % 3] = np.copysign(k[(i + 1) % 3], R[i, (i + 1) % 3] + R[(i + 1) % 3, i])
-        k[(i + 2) % 3] = np.copysign(k[(i + 2) % 3], R[i, (i + 2) % 3] + R[(i + 2) % 3, i])
-        return th * k / np.linalg.norm(k)
-    w = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
-    return th * w / (2.0 * np.sin(th))
+    """Axis-angle vector of a rotation matrix (pinocchio's ``log3``, stable near 0 and near pi).
+
+    The control loop calls this thousands of times an episode: pinocchio's is
+    about ten times faster than numpy's scalar maths. A NaN in stays a NaN out,
+    never a made-up rotation.
+    """
+    R = np.asarray(R, dtype=float)
+    if not np.isfinite(R[0, 0] + R[1, 1] + R[2, 2]):
+        return np.full(3, np.nan)
+    return pin.log3(R)
+
+
+def motion_axis(T_a_0: np.ndarray, T_a_1: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
+    """The line about which a body moved from ``T_a_0`` to ``T_a_1`` (both in frame a) turned.
+
+    Returns the angle (rad), the unit direction and the axis point nearest a's
+    origin, from the twist of ``T_a_1 T_a_0^-1`` (pinocchio's ``log6``): the
+    point is ``w x v / |w|^2``. A motion with no turn has no axis: (0, 0, 0).
+    """
+    R = T_a_1[:3, :3] @ T_a_0[:3, :3].T
+    twist = pin.log6(pin.SE3(R, T_a_1[:3, 3] - R @ T_a_0[:3, 3]))
+    w, v = np.array(twist.angular), np.array(twist.linear)
+    th = float(np.linalg.norm(w))
+    if th < 1e-12:
+        return 0.0, np.zeros(3), np.zeros(3)
+    return th, w / th, np.cross(w, v) / (th * th)
 
 
 def rotation_angle(R_a: np.ndarray, R_b: np.ndarray) -> float:

@@ -61,8 +61,7 @@ class DoorAngleMeter:
         panel's line is also looked for within ``expect_window`` of it, and
         preferred if it holds ``expect_min_share`` of the best line's points:
         the arm in front of the panel can line up with more points than the
-        panel shows (eval door 168: read 2 deg with the hinge at 23; there the
-        panel's line held 127 points against the arm's 153). A few stray points
+        panel shows. A few stray points
         near the hint do not outweigh a panel seen elsewhere, so a hand that
         slipped on the grip cannot make the meter agree with it.
         """
@@ -102,8 +101,8 @@ class DoorAngleMeter:
         """Whether the line ``h = a + b u`` is one a swinging panel can make.
 
         The arm reaching to the handle makes lines too, and where it hides most
-        of the panel one can hold more points than the panel does (eval door
-        15: read -35 deg with the hinge at +23 deg; door 117: -34 at +23).
+        of the panel one can hold more points than the panel does, and read a
+        door opened toward the robot as one swung away from it.
         """
         c = self.config
         angle = math.atan(-b)

@@ -404,8 +404,7 @@ class WholeBodyController:
         # the limit rows infeasible. Its bound is moved out to where it is for this solve, less a
         # tick of ``return_speed``: it goes no further, and comes back gently. Solving from the
         # clamped state instead put the model's hand where the real one was not, and the QP swung
-        # every joint at its speed limit to undo a correction it had itself made up (eval door 0,
-        # the left wrist's yaw)
+        # every joint at its speed limit to undo a correction it had itself made up
         nj = len(names)
         back = self.config.return_speed * self.dt  # what such a joint must come back each tick
         lo = np.minimum(self.lower[:nj], q_meas + back)

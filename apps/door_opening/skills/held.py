@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from romeo_sdk.geometry import pose_error, so3_log
+from romeo_sdk.geometry import motion_axis, pose_error, so3_log
 
 from .. import context as cx
 from ..context import DoorContext
@@ -192,16 +192,12 @@ def screw_axis(T0: np.ndarray, T1: np.ndarray, n_prior: np.ndarray, c_prior: np.
                 ) -> tuple[np.ndarray, np.ndarray]:
     """The line a rigid motion from ``T0`` to ``T1`` turns about: its direction and the point nearest ``c_prior``.
 
-    For a pure rotation, ``(I - R) c = p1 - R p0`` holds for every point ``c``
-    of the axis; least squares gives the one nearest the origin, moved along
-    the axis to the one nearest the prior. The direction keeps the sign of
-    ``n_prior``.
+    The motion's axis point nearest the origin (``romeo_sdk.geometry.motion_axis``)
+    is moved along the axis to the one nearest the prior. The direction keeps
+    the sign of ``n_prior``; a motion too small to show an axis keeps the prior.
     """
-    R = T1[:3, :3] @ T0[:3, :3].T
-    w = so3_log(R)
-    th = float(np.linalg.norm(w))
+    th, n, c = motion_axis(T0, T1)
     if th < 1e-6:
         return n_prior, c_prior
-    n = w / th * (1.0 if w @ n_prior >= 0 else -1.0)
-    c = np.linalg.lstsq(np.eye(3) - R, T1[:3, 3] - R @ T0[:3, 3], rcond=None)[0]
+    n = n if n @ n_prior >= 0 else -n
     return n, c + n * float(n @ (c_prior - c))

@@ -154,15 +154,50 @@ def _judged_run(index: int, close: bool = False):
     return res, judged, hinge, events
 
 
-def test_a_lever_the_fixed_turn_path_fell_behind_on_turns_at_a_speed_and_the_door_opens():
-    """Door 118 of ``romeo eval door --seed 0`` (0.97 m, the lever 3.4 cm off the door): turned along
-    a path fixed from the perceived axis, the hand fell 25 mm behind it and the wrist yaw went past
-    its limit; turned as a twist about the axis the hand's own motion shows, it opens."""
-    res, judged, _hinge, _events = _judged_run(118)
-    unlatch = [p for p in res.phases if p.name == "unlatch"]
-    assert [p.outcome for p in unlatch] == ["ok"], res.one_line()
+def _unlatched_at_once(res, judged, hinge, events) -> None:
+    assert [p.outcome for p in res.phases if p.name == "unlatch"] == ["ok"], res.one_line()
+
+
+def _backed_off_short_to_rest(res, judged, hinge, events) -> None:
+    assert any(p == "retract" and "off the grip" in d for p, e, d in events if e == "note"), events
+
+
+def _let_back_further(res, judged, hinge, events) -> None:
+    pull = next(p.detail for p in res.phases if p.name == "pull" and p.outcome == "ok")
+    back, turned = (int(x) for x in re.search(r"lever let back (\d+) of (\d+) deg", pull).groups())
+    assert turned - back <= 6, pull  # the first let-back stops 10 deg short of rest
+    assert hinge >= 0.35
+
+
+def _lever_let_back(res, judged, hinge, events) -> None:
+    pull = next(p.detail for p in res.phases if p.name == "pull" and p.outcome == "ok")
+    assert "lever let back" in pull, pull
+
+
+# Doors of ``romeo eval door --seed 0`` (no mesh handles) that each once failed one way; each must open,
+# judged by ground truth (no joint past its limit, no self-collision, the hand off the handle), and show
+# the behaviour that fixed it. The history is in docs/tuning_log.md.
+JUDGED = {
+    # 0.97 m, the lever 3.4 cm off the door: turned along a path fixed from the perceived axis the hand
+    # fell 25 mm behind and the wrist yaw went past its limit; turned about the axis its own motion shows
+    "turn_about_the_hands_axis": (118, _unlatched_at_once),
+    # the wrist the pull left at the elbow yaw's limit stops every back-off line short, 4.8 cm off the
+    # grip; the straight joint line to rest from there goes through the body
+    "back_off_short_then_rest": (3, _backed_off_short_to_rest),
+    # 0.88 m, left hinge: the lever 10 deg short of rest lets the arm follow only to 19.7 deg
+    "lever_let_back_further": (150, _let_back_further),
+    # the turned-over right hand: letting the lever back, the door drove the wrist roll past its limit
+    "lever_back_within_the_wrist": (63, _lever_let_back),
+}
+
+
+@pytest.mark.parametrize("case", list(JUDGED))
+def test_doors_that_each_taught_a_fix_open_judged_by_ground_truth(case):
+    index, check = JUDGED[case]
+    res, judged, hinge, events = _judged_run(index)
     assert res.success and judged["success"], (res.one_line(), judged)
-    assert not judged["limit_violations"]
+    assert not judged["limit_violations"] and not judged["self_collisions"], judged
+    check(res, judged, hinge, events)
 
 
 def test_a_panel_the_turned_camera_barely_sees_does_not_overrule_the_held_hand(monkeypatch):
@@ -186,25 +221,6 @@ def test_a_panel_the_turned_camera_barely_sees_does_not_overrule_the_held_hand(m
     assert any("barely seen" in d for _, e, d in events if e == "note"), events
     retract = next(d for p, e, d in events if p == "retract" and e == "ok")
     assert "not re-measured" in retract and "barely in view" in retract, retract
-
-
-def test_a_hand_that_backs_off_short_goes_to_rest_clear_of_the_grip_and_of_the_body():
-    """Eval door 3: the wrist the pull left at the elbow yaw's limit stops every back-off line short,
-    4.8 cm off the grip; the straight joint line to rest from there goes through the body."""
-    res, judged, _hinge, events = _judged_run(3)
-    assert any(p == "retract" and "off the grip" in d for p, e, d in events if e == "note"), events
-    assert res.success and judged["success"], (res.one_line(), judged)
-    assert not judged["self_collisions"] and not judged["limit_violations"], judged
-
-
-def test_a_pull_the_reach_cuts_short_lets_the_lever_back_further_and_reaches_the_target():
-    """Eval door 150 (0.88 m, left hinge): with the lever 10 deg short of rest the arm follows the door
-    only to 19.7 deg; let back to 4 deg short, it follows it past 20."""
-    res, judged, hinge, _events = _judged_run(150)
-    pull = next(p.detail for p in res.phases if p.name == "pull" and p.outcome == "ok")
-    back, turned = (int(x) for x in re.search(r"lever let back (\d+) of (\d+) deg", pull).groups())
-    assert turned - back <= 6, pull  # the first let-back stops 10 deg short of rest
-    assert res.success and judged["success"] and hinge >= 0.35, (res.one_line(), judged)
 
 
 def test_a_left_hinge_door_is_opened_and_closed_by_the_left_hand_the_right_arm_never_moving():
@@ -303,17 +319,6 @@ def test_a_door_the_unturn_let_swing_back_is_pulled_from_where_it_is_now():
         res, hinge = run_noting_hinge(robot)
         assert res.success, res.one_line()
         assert hinge["pull"] >= math.radians(21), hinge
-
-
-def test_the_held_lever_goes_back_no_further_than_the_wrist_keeps_within_its_limits():
-    # door 63 of ``romeo eval door --seed 0``: the turned-over right hand; letting the lever back to
-    # rest, the QP asked the wrist roll for -1 rad/s while the door and lever, through the grasp,
-    # drove it up past its limit (3.676 rad of 3.665), and the judge failed the episode
-    res, judged, _hinge, _events = _judged_run(63)
-    pull = next(p.detail for p in res.phases if p.name == "pull" and p.outcome == "ok")
-    assert not judged["limit_violations"], judged["limit_violations"][:3]
-    assert res.success and judged["success"], (res.one_line(), judged)
-    assert "lever let back" in pull, pull
 
 
 class _Arm:

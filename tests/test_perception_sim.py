@@ -72,7 +72,7 @@ def test_both_shared_mesh_handles():
 @pytest.mark.parametrize("kind", ["lever", "mesh"])
 def test_a_short_lever_is_a_lever(kind):
     """A lever 4-5 cm long (shorter than any handle the app was developed on) is found, not refused by a
-    shape bound: a procedural one, and a DoorGym mesh scaled down to a 5 cm reach."""
+    shape bound: a procedural one, and a DoorGym mesh scaled down to a 4.8 cm reach."""
     spec = DoorSpec.random(1)
     if kind == "lever":
         spec.handle.lever_length, expect = 0.045, 0.045
@@ -81,7 +81,7 @@ def test_a_short_lever_is_a_lever(kind):
         if not dirs:
             pytest.skip("../shared/handles is not beside this clone (set ROMEO_HANDLES)")
         spec.handle.kind, spec.handle.mesh_dir = "mesh", str(dirs[0])
-        spec.handle.mesh_scale, expect = 0.000625, 0.08 * 0.625  # mm to m, then to five-eighths
+        spec.handle.mesh_scale, expect = 0.0006, 0.08 * 0.6  # mm to m, then to 60%: a 4.8 cm reach
     seq, T_true = _head_camera_view(spec.validate(), 1)
     _, est = _track(seq)
     assert est.ok, est.summary()

@@ -42,12 +42,12 @@ def door_for(seed: int, index: int, mesh_dirs: list[str]):
 
 
 class _Monitor:
-    """Every control tick: joint limits; every 10th: self-collision pairs (ground truth, evaluator only)."""
+    """Every control tick: joint limits of every arm (the app may use either); every 10th: self-collision
+    pairs (ground truth, evaluator only)."""
 
     def __init__(self, robot) -> None:
         self.robot, self.gt = robot, robot.ground_truth
-        arm = next(iter(robot.arms.values()))
-        self.names = arm.joint_names
+        self.names = list(dict.fromkeys(n for arm in robot.arms.values() for n in arm.joint_names))
         j = robot.model.joints
         self.lower = np.array([j[n].lower for n in self.names])
         self.upper = np.array([j[n].upper for n in self.names])

@@ -16,6 +16,7 @@ from importlib import metadata
 from typing import TYPE_CHECKING, Any, Protocol
 
 from romeo_sdk.errors import AppNotFoundError
+from romeo_sdk.plugins import load_entry_point
 
 if TYPE_CHECKING:
     from romeo_sdk.robot import Robot
@@ -79,17 +80,13 @@ def installed_apps() -> dict[str, str]:
 
 
 def load_app(name: str) -> AppPlugin:
-    for ep in metadata.entry_points(group=ENTRY_POINT_GROUP):
-        if ep.name == name:
-            try:
-                obj = ep.load()
-            except ImportError as e:
-                raise AppNotFoundError(f"app '{name}' is installed but cannot be imported ({e}); "
-                                       "reinstall it (scripts/bootstrap.sh)") from e
-            plugin = obj() if isinstance(obj, type) else obj
-            if not isinstance(plugin, AppPlugin):
-                raise AppNotFoundError(f"entry point '{name}' ({ep.value}) is not an AppPlugin")
-            return plugin
+    found = load_entry_point(ENTRY_POINT_GROUP, name, "app", AppNotFoundError)
+    if found is not None:
+        obj, value = found
+        plugin = obj() if isinstance(obj, type) else obj
+        if not isinstance(plugin, AppPlugin):
+            raise AppNotFoundError(f"entry point '{name}' ({value}) is not an AppPlugin")
+        return plugin
     names = ", ".join(installed_apps()) or "none"
     raise AppNotFoundError(f"no app '{name}' is installed (installed apps: {names}); "
                            "install it, e.g. pip install -e . for the door app")

@@ -13,6 +13,7 @@ from urllib.parse import parse_qsl
 from romeo_sdk.errors import BackendNotFoundError, BackendUnavailableError
 from romeo_sdk.hardware import Backend, BackendOptions, BackendURI
 from romeo_sdk.model import KinematicModel
+from romeo_sdk.plugins import load_entry_point
 from romeo_sdk.profiles.profile import RobotProfile, load_profile
 
 if TYPE_CHECKING:
@@ -57,19 +58,13 @@ def _installed_text() -> str:
 
 
 def load_backend(name: str) -> Backend:
-    for ep in metadata.entry_points(group=ENTRY_POINT_GROUP):
-        if ep.name == name:
-            try:
-                cls = ep.load()
-            except ImportError as e:
-                raise BackendUnavailableError(
-                    f"backend '{name}' is installed but cannot be imported ({e}); "
-                    f"reinstall its dependencies (scripts/bootstrap.sh)"
-                ) from e
-            backend = cls()
-            if not isinstance(backend, Backend):
-                raise BackendUnavailableError(f"entry point '{name}' ({ep.value}) is not a Backend")
-            return backend
+    found = load_entry_point(ENTRY_POINT_GROUP, name, "backend", BackendUnavailableError)
+    if found is not None:
+        cls, value = found
+        backend = cls()
+        if not isinstance(backend, Backend):
+            raise BackendUnavailableError(f"entry point '{name}' ({value}) is not a Backend")
+        return backend
     raise BackendNotFoundError(f"unknown backend '{name}'; installed backends: {_installed_text()}")
 
 

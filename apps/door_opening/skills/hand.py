@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .. import context as cx
 from ..context import DoorContext
 from ..episode import PhaseError
 
@@ -17,6 +18,20 @@ def check_grasp(ctx: DoorContext) -> None:
         ctx.arm.chain.stop()
         raise PhaseError(f"grasp lost: the hand closed to {ctx.arm.hand.aperture():.2f} "
                           f"(holding needs > {ctx.cfg.grasp.holding_min_aperture})", retry=True)
+
+
+def held_step(ctx: DoorContext, loop, res, what: str) -> None:
+    """One QP step sent while the hand holds the handle, the tick counted and the grip checked after it.
+
+    A step the QP refused stops the arm at once and fails the phase: moving on
+    with part of a step would drag the held handle off its arc.
+    """
+    if not res.ok:
+        ctx.arm.chain.stop()
+        raise PhaseError(f"the QP refused the {what}: {res.reason}")
+    loop.send(res)
+    cx.tick(ctx)
+    check_grasp(ctx)
 
 
 def open_hand(ctx: DoorContext, aperture: float) -> None:

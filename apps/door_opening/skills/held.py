@@ -87,12 +87,7 @@ class _Turn:
         # a short ramp up, and a slow-down over the last few degrees (turn.gain per s)
         w = self.n * min(self.rate * min(1.0, tc.ramp_start + t / tc.ramp_s), tc.gain * left)
         res = self.loop.wbc.step_twist(np.concatenate([np.cross(w, T_now[:3, 3] - self.c), w]))
-        if not res.ok:
-            ctx.arm.chain.stop()
-            raise PhaseError(f"the QP refused the turn: {res.reason}")
-        self.loop.send(res)
-        cx.tick(ctx)
-        hand.check_grasp(ctx)
+        hand.held_step(ctx, self.loop, res, "turn")
         if self.yield_room > 0 and moves.back_driven(ctx, res, self.against, self.yield_room):
             return "a joint was driven back toward its limit"
         return None

@@ -208,13 +208,7 @@ class Swing:
         if not self.opening:
             lead = -min(cfg.pull.lead, max(self.held, cfg.close.lead_min))
         T_goal = ctx.door.swing(lead, ctx.hinge_radius) @ self.T_now
-        res = self.loop.wbc.step_pose(T_goal, limit_speed=True)
-        if not res.ok:
-            ctx.arm.chain.stop()
-            raise PhaseError(f"the QP refused the swing: {res.reason}")
-        self.loop.send(res)
-        cx.tick(ctx)
-        hand.check_grasp(ctx)
+        hand.held_step(ctx, self.loop, self.loop.wbc.step_pose(T_goal, limit_speed=True), "swing")
 
     def _finish(self) -> str:
         ctx, cfg = self.ctx, self.ctx.cfg

@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 
 
-def _plain(o: Any) -> Any:
+def plain(o: Any) -> Any:
     """numpy scalars and arrays as JSON's own types (figures are often computed with numpy)."""
     if isinstance(o, np.generic):
         return o.item()
@@ -22,7 +22,7 @@ def write_figures(path: str | Path, figures: dict, indent: int = 1) -> Path:
     """Write ``figures`` to ``path`` (folders made as needed) and say so."""
     p = Path(path)
     p.parent.mkdir(parents=True, exist_ok=True)
-    p.write_text(json.dumps(figures, indent=indent, default=_plain) + "\n")
+    p.write_text(json.dumps(figures, indent=indent, default=plain) + "\n")
     print(f"wrote {p}")
     return p
 

@@ -37,3 +37,63 @@ def test_a_door_refused_at_setup_is_a_failed_row_and_the_batch_goes_on(tmp_path,
     assert failing[1]["phase"] == "setup"
     assert DoorSpec.load(failing[1]["spec"]).seed == rows[1]["door_seed"]  # as drawn, to look at
     assert out.with_suffix(".png").stat().st_size > 10_000
+
+
+def _cheap_episodes(monkeypatch, calls: list[int], die_at: int | None = None):
+    """Episodes that take no simulator: every door refused at setup (a real row), counted; the
+    ``die_at``-th call is a kill (KeyboardInterrupt) mid-batch."""
+
+    def episode(job):
+        calls.append(job[1])
+        if die_at is not None and len(calls) == die_at:
+            raise KeyboardInterrupt
+        return door_eval._setup_failed(*job, DoorSpecError(f"door {job[1]} refused"))
+
+    monkeypatch.setattr(door_eval, "_episode", episode)
+
+
+def _args(tmp_path, **kw) -> argparse.Namespace:
+    base = dict(doors=5, seed=3, workers=1, mode="ours", close=True, handles=None,
+                json=str(tmp_path / "eval.json"), resume=False)
+    return argparse.Namespace(**{**base, **kw})
+
+
+def test_a_killed_evaluation_resumes_where_it_stopped_and_gives_the_same_result(tmp_path, monkeypatch):
+    monkeypatch.setenv("ROMEO_HANDLES", str(tmp_path / "none"))
+    clean: list[int] = []
+    _cheap_episodes(monkeypatch, clean)
+    assert door_eval.run(_args(tmp_path, json=str(tmp_path / "clean.json"))) == 0
+    assert not (tmp_path / "clean.episodes.jsonl").exists()  # a finished evaluation leaves no journal
+
+    killed: list[int] = []
+    _cheap_episodes(monkeypatch, killed, die_at=4)
+    try:
+        door_eval.run(_args(tmp_path))
+    except KeyboardInterrupt:
+        pass
+    journal = tmp_path / "eval.episodes.jsonl"
+    assert len(journal.read_text().splitlines()) == 1 + 3  # the header and the three episodes that ended
+    with journal.open("a") as f:
+        f.write('{"index": 3, "mo')  # the line the kill cut short
+
+    resumed: list[int] = []
+    _cheap_episodes(monkeypatch, resumed)
+    assert door_eval.run(_args(tmp_path, resume=True)) == 0
+    assert resumed == [3, 4]  # only what the journal lacks
+    a = json.loads((tmp_path / "clean.json").read_text())
+    b = json.loads((tmp_path / "eval.json").read_text())
+    assert a["episodes"] == b["episodes"] and a["success_rate"] == b["success_rate"]
+
+
+def test_resume_refuses_the_journal_of_another_evaluation(tmp_path, monkeypatch):
+    import pytest
+
+    monkeypatch.setenv("ROMEO_HANDLES", str(tmp_path / "none"))
+    calls: list[int] = []
+    _cheap_episodes(monkeypatch, calls, die_at=2)
+    try:
+        door_eval.run(_args(tmp_path, seed=3))
+    except KeyboardInterrupt:
+        pass
+    with pytest.raises(door_eval.RomeoError, match="journal of another evaluation"):
+        door_eval.run(_args(tmp_path, seed=4, resume=True))

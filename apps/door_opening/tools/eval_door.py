@@ -11,6 +11,7 @@ spec is written out, so ``romeo door --door FILE`` replays it.
 
 from __future__ import annotations
 
+import json
 import math
 import sys
 from pathlib import Path
@@ -18,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from romeo_sdk.errors import DoorSpecError, RomeoError
-from romeo_sdk.figures import write_figures
+from romeo_sdk.figures import plain, write_figures
 
 OPEN_HINGE = 0.35
 CLOSED_HINGE = 0.05
@@ -189,20 +190,16 @@ def run(args) -> int:
     mesh_dirs = tuple(str(d) for d in (handle_dirs(args.handles) if args.handles else default_handle_dirs()))
     modes = ["ours", "seed"] if args.mode == "both" else [args.mode]
     jobs = [(args.seed, i, m, args.close, mesh_dirs) for m in modes for i in range(args.doors)]
-    rows: list[dict] = []
-    with tqdm(total=len(jobs), desc="door episodes", unit="door", file=sys.stderr) as bar:
-        if args.workers == 1:
-            for j in jobs:
-                rows.append(_episode(j))
-                bar.update(1)
-        else:
-            import multiprocessing as mp
-
-            with mp.get_context("spawn").Pool(args.workers) as pool:
-                for r in pool.imap_unordered(_episode, jobs):
-                    rows.append(r)
-                    bar.set_postfix(ok=sum(x["success"] for x in rows))
-                    bar.update(1)
+    journal = Journal(Path(args.json), {"seed": args.seed, "close": args.close, "mesh_handles": list(mesh_dirs)})
+    done = journal.resume(jobs) if getattr(args, "resume", False) else journal.start()
+    rows: list[dict] = list(done.values())
+    todo = [j for j in jobs if (j[2], j[1]) not in done]
+    with tqdm(total=len(jobs), initial=len(rows), desc="door episodes", unit="door", file=sys.stderr) as bar:
+        for r in _episodes(todo, args.workers):
+            journal.add(r)
+            rows.append(r)
+            bar.set_postfix(ok=sum(x["success"] for x in rows))
+            bar.update(1)
     rows.sort(key=lambda r: (r["mode"], r["index"]))
     out: dict = {"doors": args.doors, "seed": args.seed, "close": args.close, "mesh_handles": list(mesh_dirs)}
     for m in modes:
@@ -234,7 +231,65 @@ def run(args) -> int:
 
     png = write_door_report(rows, json_path.with_suffix(".png"))
     print(f"wrote {png}")
+    journal.remove()
     return 0
+
+
+def _episodes(jobs: list, workers: int):
+    """The episodes' rows as they finish: in this process, or in ``workers`` spawned ones."""
+    if workers == 1 or len(jobs) <= 1:
+        yield from map(_episode, jobs)
+        return
+    import multiprocessing as mp
+
+    with mp.get_context("spawn").Pool(workers) as pool:
+        yield from pool.imap_unordered(_episode, jobs)
+
+
+class Journal:
+    """Each finished episode, one JSON line, beside the evaluation's JSON (``NAME.episodes.jsonl``).
+
+    An evaluation killed after an hour keeps its episodes: ``--resume`` runs
+    only the doors the journal lacks. Episodes are seeded, so a resumed row is
+    the row a re-run would give (wall times aside). The first line says which
+    evaluation the journal belongs to; another one's is refused, not mixed in.
+    """
+
+    def __init__(self, json_path: Path, header: dict) -> None:
+        self.path, self.header = json_path.with_suffix(".episodes.jsonl"), header
+
+    def start(self) -> dict:
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self.path.write_text(json.dumps(self.header) + "\n")
+        return {}
+
+    def resume(self, jobs: list) -> dict:
+        """The rows of ``jobs`` that the journal holds, by (mode, index); a fresh journal if there is none."""
+        if not self.path.is_file():
+            return self.start()
+        lines = self.path.read_text().splitlines()
+        head = json.loads(lines[0]) if lines else None
+        if head != self.header:
+            raise RomeoError(f"{self.path} is the journal of another evaluation ({head}, not {self.header}): "
+                             "delete it, or give this one another --json")
+        wanted, rows = {(j[2], j[1]) for j in jobs}, {}
+        for line in lines[1:]:
+            try:
+                r = json.loads(line)
+            except json.JSONDecodeError:
+                break  # the line a kill cut short: that episode runs again
+            if (r["mode"], r["index"]) in wanted:
+                rows[(r["mode"], r["index"])] = r
+        self.path.write_text("\n".join([lines[0], *(json.dumps(r) for r in rows.values())]) + "\n")
+        print(f"resuming: {len(rows)} of {len(jobs)} episodes from {self.path}", file=sys.stderr)
+        return rows
+
+    def add(self, row: dict) -> None:
+        with self.path.open("a") as f:
+            f.write(json.dumps(row, default=plain) + "\n")
+
+    def remove(self) -> None:
+        self.path.unlink(missing_ok=True)
 
 
 def _figures(rows: list[dict], close: bool) -> dict:

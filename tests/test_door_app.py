@@ -247,7 +247,7 @@ def test_a_left_hinge_door_is_opened_and_closed_by_the_left_hand_the_right_arm_n
         right = set(robot.right_arm.joint_names)
         assert not [v for v in judged["limit_violations"] if v.split()[0] in right], judged["limit_violations"]
         if judged["limit_violations"]:
-            # a known defect, seen since the judge checks every arm: as the fist leaves the pressed panel
+            # a known defect, seen since the judge checks every arm: at the end of the fist's press on the panel
             # the left wrist yaw overshoots its URDF limit by ~6 mrad for one tick (see the tuning log)
             pytest.xfail(f"left-arm limit overshoot: {judged['limit_violations'][:2]}")
 

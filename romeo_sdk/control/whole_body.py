@@ -281,12 +281,14 @@ class WholeBodyController:
         """
         cfg = self.config
         saved = (cfg.max_linear_speed, cfg.return_speed, self.orientation_weight, self.posture_weight)
-        for name, value in (("max_linear_speed", max_linear_speed), ("return_speed", return_speed)):
-            if value is not None:
-                if not (math.isfinite(value) and value >= 0):
-                    raise ControlError(f"{name} must be a finite number >= 0, got {value}")
-                setattr(cfg, name, float(value))
+        speeds = {"max_linear_speed": max_linear_speed, "return_speed": return_speed}
+        for name, value in speeds.items():  # all checked before any is set: a refusal changes nothing
+            if value is not None and not (math.isfinite(value) and value >= 0):
+                raise ControlError(f"{name} must be a finite number >= 0, got {value}")
         try:
+            for name, value in speeds.items():
+                if value is not None:
+                    setattr(cfg, name, float(value))
             if orientation_weight is not None:
                 self.set_orientation_weight(orientation_weight)
             if posture_weight is not None:

@@ -47,10 +47,10 @@ def ik_move(ctx: DoorContext, T_goal: np.ndarray, what: str, rot_weight: float =
     guard = None
     if (ctx.door_angle or 0.0) > m.guard_open_from and ctx.closing:
         # beside an open door, stop before the arm or the hand would enter the perceived panel
-        floor = np.minimum(0.0, panel.panel_gaps(ctx, cx.arm_q(ctx), door=ctx.door)) - m.guard_slack
+        floor = np.minimum(0.0, panel.panel_gaps(ctx, cx.arm_q(ctx))) - m.guard_slack
 
         def guard(_t: float) -> None:
-            if np.any(panel.panel_gaps(ctx, cx.arm_q(ctx), door=ctx.door) < floor):
+            if np.any(panel.panel_gaps(ctx, cx.arm_q(ctx)) < floor):
                 ctx.arm.chain.stop()
                 raise PhaseError(f"{what}: the way there would enter the open panel; the arm stopped")
     if not drive_to(ctx.arm.chain, ctx.clock, q_goal, timeout=timeout, tolerance=m.joint_tolerance, on_tick=guard):

@@ -267,8 +267,11 @@ class Journal:
         """The rows of ``jobs`` that the journal holds, by (mode, index); a fresh journal if there is none."""
         if not self.path.is_file():
             return self.start()
-        lines = self.path.read_text().splitlines()
-        head = json.loads(lines[0]) if lines else None
+        lines = self.path.read_text().splitlines() or [""]
+        try:
+            head = json.loads(lines[0])
+        except json.JSONDecodeError:
+            head = None  # a header a kill cut short: nothing after it can be trusted either
         if head != self.header:
             raise RomeoError(f"{self.path} is the journal of another evaluation ({head}, not {self.header}): "
                              "delete it, or give this one another --json")

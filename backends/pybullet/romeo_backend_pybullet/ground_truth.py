@@ -2,20 +2,41 @@
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import Any, Protocol
 
 import numpy as np
 
 from romeo_sdk.geometry import inv_T
 from romeo_sdk.interfaces.camera import RGBDFrame
 from romeo_sdk.interfaces.ground_truth import GroundTruth
+from romeo_sdk.profiles.profile import RobotProfile
 
-if TYPE_CHECKING:
-    from romeo_backend_pybullet.backend import PyBulletHardware
+
+class Simulation(Protocol):
+    """What the judge reads of the simulated robot.
+
+    Typed here, not as the hardware class, so that this module does not
+    import the module that builds it (the two would import each other).
+    """
+
+    p: Any
+    robot: int
+    world: Any
+    profile: RobotProfile
+    link_index: dict[str, int]
+    grasp_cid: int | None
+    T_world_base: np.ndarray
+
+    def T_base_frame(self, frame: str) -> np.ndarray: ...
+    def collision_copy(self) -> tuple[Any, int]: ...
+    def render_overview(self, width: int, height: int) -> np.ndarray: ...
+    def render_frames(self, camera: str, resolution: str, T_base_cam: np.ndarray, count: int,
+                      light: dict | None) -> list[RGBDFrame]: ...
+    def set_joint_positions(self, positions: dict[str, float]) -> None: ...
 
 
 class PyBulletGroundTruth(GroundTruth):
-    def __init__(self, hw: PyBulletHardware) -> None:
+    def __init__(self, hw: Simulation) -> None:
         self._hw = hw
 
     def hinge_angle(self) -> float:

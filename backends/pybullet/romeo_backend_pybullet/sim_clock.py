@@ -2,18 +2,24 @@
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import Protocol
 
 from romeo_sdk.interfaces.clock import Clock
 
-if TYPE_CHECKING:
-    from romeo_backend_pybullet.backend import PyBulletHardware
+
+class Stepped(Protocol):
+    """What the clock needs of the simulation: typed here so the clock does not import the hardware that owns it."""
+
+    steps: int
+    dt: float
+
+    def step(self, n: int) -> None: ...
 
 
 class SimClock(Clock):
     """Integer step count times the physics step: exact, reproducible time."""
 
-    def __init__(self, hw: PyBulletHardware) -> None:
+    def __init__(self, hw: Stepped) -> None:
         self._hw = hw
 
     def now(self) -> float:

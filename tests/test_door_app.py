@@ -244,12 +244,9 @@ def test_a_left_hinge_door_is_opened_and_closed_by_the_left_hand_the_right_arm_n
         assert gt.hinge_angle() < 0.05 and gt.latched() and not gt.grasped()
         assert np.max(np.abs(robot.right_arm.state().position[:7] - q_right[:7])) < 0.01  # the right arm stayed
         assert arm_rest_error(robot) < 0.05
-        right = set(robot.right_arm.joint_names)
-        assert not [v for v in judged["limit_violations"] if v.split()[0] in right], judged["limit_violations"]
-        if judged["limit_violations"]:
-            # a known defect, seen since the judge checks every arm: at the end of the fist's press on the panel
-            # the left wrist yaw overshoots its URDF limit by ~6 mrad for one tick (see the tuning log)
-            pytest.xfail(f"left-arm limit overshoot: {judged['limit_violations'][:2]}")
+        # every arm within its limits: the fist's press once ran on into the latched door, and the
+        # left wrist yaw, forced back, passed its limit
+        assert not judged["limit_violations"], judged["limit_violations"]
 
 
 def test_a_lever_the_arm_cannot_turn_all_the_way_is_turned_as_far_as_it_reaches_and_unlatches():

@@ -283,6 +283,8 @@ class PressConfig:
     speed: float = 0.15  # rad/s of door rotation asked for
     onto_speed: float = 0.05  # m/s onto the panel
     min_angle: float = 0.05  # rad: a press at least this long
+    ease: float = 0.03  # rad before shut over which the path eases out of the panel to its face
+    end_lag: float = 0.0005  # m behind its path in those last ``ease`` rad, the fist has met the shut door
     keep_up: float = 0.02  # m: the press path advances only while the fist is this close to it
     max_lag: float = 0.04  # m: further behind (a door that does not give), the press stops
     iterations: int = 150

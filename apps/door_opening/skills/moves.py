@@ -73,7 +73,7 @@ def reached(ctx: DoorContext, position_error: float, orientation_error: float) -
 
 def follow(ctx: DoorContext, goal: Callable[[float], np.ndarray], duration: float, check: Callable[[], None],
             patient: bool = False, keep_up: float | None = None, max_lag: float | None = None,
-            yield_room: float = 0.0) -> float:
+            yield_room: float = 0.0, stop: tuple[float, float] | None = None) -> float:
     """Track a moving hand goal (one tick ahead) for ``duration`` s of path time, checking every tick.
 
     ``patient``: the path's clock runs only while the hand keeps up, so a
@@ -83,8 +83,10 @@ def follow(ctx: DoorContext, goal: Callable[[float], np.ndarray], duration: floa
     own spring returns, the hand only along) the path runs on time.
 
     ``yield_room`` (rad): the move ends where a joint runs against its
-    command toward a limit this near (see ``back_driven``). Returns the
-    path time reached.
+    command toward a limit this near (see ``back_driven``). ``stop`` =
+    ``(s, lag)``: from path time ``s`` on, a hand ``lag`` m behind has
+    arrived (what it pushes has stopped where it belongs). Returns the path
+    time reached.
     """
     loop = cx.loop(ctx)
     m = ctx.cfg.motion
@@ -99,6 +101,8 @@ def follow(ctx: DoorContext, goal: Callable[[float], np.ndarray], duration: floa
             ctx.arm.chain.stop()
             raise PhaseError(f"the hand fell {1000 * lag:.0f} mm behind its path at {s:.1f} of "
                              f"{duration:.1f} s", retry=True)
+        if stop is not None and s >= stop[0] and lag > stop[1]:
+            break
         if lag < keep_up or not patient:
             s = min(duration, s + loop.dt)
         res = loop.wbc.step_pose(goal(s), limit_speed=False)

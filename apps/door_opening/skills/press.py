@@ -82,6 +82,17 @@ def approach_press(ctx: DoorContext, angle: float) -> str:
     return planned
 
 
+def _along(ctx: DoorContext, angle: float) -> np.ndarray:
+    """The press path's pose at ``angle``: ``press.depth`` inside the panel, easing out to its face at shut.
+
+    A path that stays inside the panel to the end pushes on after the bolt
+    has caught the door: the servos then press the fist into a panel that no
+    longer gives, and the weakest wrist joint is forced back past its limit.
+    """
+    pc = ctx.cfg.press
+    return press_pose(ctx, angle, pc.depth * min(1.0, max(0.0, angle) / pc.ease))
+
+
 def press_shut(ctx: DoorContext) -> str:
     """The fist onto the panel, then along its arc until the door is shut (the bolt snaps in by itself).
 
@@ -102,10 +113,12 @@ def press_shut(ctx: DoorContext) -> str:
 
     moves.follow(ctx, onto, pc.back / pc.onto_speed, nothing, patient=True)
     duration = max(a0, pc.min_angle) / pc.speed
+    # in the path's last ``ease`` rad, a fist that falls behind has met the shut door on its bolt
+    ending = (duration * max(0.0, 1.0 - pc.ease / max(a0, pc.min_angle)), pc.end_lag)
     stopped = ""
     try:
-        moves.follow(ctx, lambda s: press_pose(ctx, a0 * (1.0 - min(1.0, s / duration)), pc.depth),
-                     duration, nothing, patient=True, keep_up=pc.keep_up, max_lag=pc.max_lag)
+        moves.follow(ctx, lambda s: _along(ctx, a0 * (1.0 - min(1.0, s / duration))),
+                     duration, nothing, patient=True, keep_up=pc.keep_up, max_lag=pc.max_lag, stop=ending)
     except PhaseError as e:  # the door stopped the fist: shut (on its frame), or blocked
         stopped = e.reason
     ctx.arm.chain.stop()

@@ -16,6 +16,9 @@ from romeo_sdk.cli.main import main
 from romeo_sdk.evaluation.result_diff import diff_results, strip_timings
 from romeo_sdk.recording.diff import diff_recordings
 
+# the module fixture is built once: every test of this file runs in one pytest-xdist worker
+pytestmark = pytest.mark.xdist_group("determinism")
+
 # a bounded busy loop: the machine is loaded for at most this long, whatever happens to the test
 BUSY = "import time\nend = time.monotonic() + {s}\nwhile time.monotonic() < end:\n    pass\n"
 

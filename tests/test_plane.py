@@ -12,6 +12,9 @@ import pytest
 from romeo_sdk.perception import plane
 from tests.synthetic import VGA, Plane, door_pose, render
 
+# the module fixture is built once: every test of this file runs in one pytest-xdist worker
+pytestmark = pytest.mark.xdist_group("plane")
+
 THRESHOLD, ITERATIONS = 0.01, 200
 
 

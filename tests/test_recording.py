@@ -16,6 +16,9 @@ from romeo_sdk.recording.inspect import summarize
 from romeo_sdk.recording.recorder import RecordingError
 from romeo_sdk.world.door_spec import DoorSpec
 
+# the module fixture is built once: every test of this file runs in one pytest-xdist worker
+pytestmark = pytest.mark.xdist_group("recording")
+
 
 @pytest.fixture(scope="module")
 def recording(tmp_path_factory):

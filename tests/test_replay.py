@@ -15,6 +15,9 @@ from romeo_sdk.errors import CommandError, ReplayEndedError, RomeoError
 from romeo_sdk.recording.reader import Recording
 from tests.test_door_app import door as door_spec
 
+# the module fixture is built once: every test of this file runs in one pytest-xdist worker
+pytestmark = pytest.mark.xdist_group("replay")
+
 
 @pytest.fixture(scope="module")
 def episode(tmp_path_factory):

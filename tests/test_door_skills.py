@@ -1,0 +1,79 @@
+"""The door app's skills alone, against a fake arm loop: no simulator, milliseconds each."""
+
+from __future__ import annotations
+
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from apps.door_opening.config import DoorAppConfig
+from apps.door_opening.episode import PhaseError
+from apps.door_opening.skills import moves
+from romeo_sdk.geometry import make_T
+from tests.test_door_machine import FakeClock
+
+CFG = DoorAppConfig.for_robot("romeo")
+DT = 0.01
+
+
+class WalledLoop:
+    """A hand that goes where it is sent along x, except through a wall at ``wall`` m."""
+
+    def __init__(self, clock: FakeClock, wall: float) -> None:
+        self.clock, self.wall, self.dt = clock, wall, DT
+        self.x = 0.0
+        self.wbc = SimpleNamespace(step_pose=self._step)
+        self.goal_x = 0.0
+
+    def sync(self) -> np.ndarray:
+        return make_T(np.eye(3), [self.x, 0.0, 0.0])
+
+    def _step(self, T_goal: np.ndarray, limit_speed: bool = True) -> SimpleNamespace:
+        self.goal_x = float(T_goal[0, 3])
+        return SimpleNamespace(ok=True)
+
+    def send(self, res: SimpleNamespace) -> None:
+        self.x = min(self.goal_x, self.wall)
+        self.clock.t += self.dt
+
+
+def walled_ctx(wall: float) -> SimpleNamespace:
+    clock = FakeClock()
+    loop = WalledLoop(clock, wall)
+    arm = SimpleNamespace(loop=loop, chain=SimpleNamespace(stop=lambda: None))
+    return SimpleNamespace(cfg=CFG, clock=clock, arm=arm, phase="push", on_tick=None)
+
+
+def path(s: float) -> np.ndarray:
+    return make_T(np.eye(3), [0.1 * s, 0.0, 0.0])  # 10 cm over 1 s
+
+
+def test_a_patient_follow_that_meets_a_wall_stops_with_a_retryable_error():
+    ctx = walled_ctx(wall=0.05)
+    with pytest.raises(PhaseError, match="behind its path") as e:
+        moves.follow(ctx, path, 1.0, lambda: None, patient=True, keep_up=0.02, max_lag=0.04)
+    assert e.value.retry
+    assert ctx.arm.loop.x == pytest.approx(0.05)  # it pressed against the wall all that time
+
+
+def test_a_follow_with_a_stop_ends_where_the_hand_falls_behind_in_the_last_part_of_its_path():
+    ctx = walled_ctx(wall=0.05)
+    s = moves.follow(ctx, path, 1.0, lambda: None, patient=True, keep_up=0.02, max_lag=0.04,
+                     stop=(0.4, 0.0005))
+    # the wall is met at s = 0.5; the first tick 0.5 mm behind ends the move there, without an error
+    assert 0.5 < s < 0.53
+    assert ctx.clock.t < 0.6
+
+
+def test_a_stop_does_not_end_the_move_before_its_share_of_the_path():
+    ctx = walled_ctx(wall=0.05)
+    with pytest.raises(PhaseError, match="behind its path"):
+        moves.follow(ctx, path, 1.0, lambda: None, patient=True, keep_up=0.02, max_lag=0.04, stop=(0.8, 0.0005))
+
+
+def test_an_unblocked_follow_runs_its_whole_path_whatever_its_stop():
+    ctx = walled_ctx(wall=1.0)
+    s = moves.follow(ctx, path, 1.0, lambda: None, patient=True, stop=(0.4, 0.0005))
+    assert s == pytest.approx(1.0)
+    assert ctx.arm.loop.x == pytest.approx(0.1)

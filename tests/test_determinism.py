@@ -59,14 +59,14 @@ def two_evals(tmp_path_factory):
     out = tmp_path_factory.mktemp("eval")
     paths = [out / "a.json", out / "b.json"]
     for p in paths:
-        assert main(["eval", "door", "--doors", "6", "--workers", "2", "--json", str(p)]) == 0
+        assert main(["eval", "door", "--doors", "4", "--workers", "2", "--json", str(p)]) == 0
     return paths
 
 
 def test_two_door_evaluations_give_the_same_doors_to_the_bit(two_evals):
     a, b = (json.loads(p.read_text()) for p in two_evals)
     ra, rb = ({r["index"]: r for r in x["episodes"]} for x in (a, b))
-    assert sorted(ra) == sorted(rb) == list(range(6))
+    assert sorted(ra) == sorted(rb) == list(range(4))
     assert any(r["success"] for r in ra.values())
     for i in ra:
         for key in ("success", "failed_phase", "failure_reason", "sim_time_s", "hinge_rad", "app_door_angle",

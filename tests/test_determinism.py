@@ -84,7 +84,8 @@ def test_diff_names_the_door_whose_angle_moved_by_one_ulp(two_evals, tmp_path, c
     changed = tmp_path / "changed.json"
     changed.write_text(json.dumps(data))
     diffs, items = diff_results(json.loads(two_evals[0].read_text()), data)
-    assert items == 6 and len(diffs) == 1 and diffs[0].startswith(f"door {row['index']} (ours): hinge_rad")
+    assert items == len(data["episodes"]) == 4 and len(diffs) == 1
+    assert diffs[0].startswith(f"door {row['index']} (ours): hinge_rad")
     assert main(["diff", str(two_evals[0]), str(changed)]) == 1
     assert "DIFFERS" in capsys.readouterr().out
 

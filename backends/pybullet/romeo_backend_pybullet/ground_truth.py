@@ -6,6 +6,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
+from romeo_backend_pybullet.door_world import DoorWorld
 from romeo_sdk.geometry import inv_T
 from romeo_sdk.interfaces.camera import RGBDFrame
 from romeo_sdk.interfaces.ground_truth import GroundTruth
@@ -21,7 +22,7 @@ class Simulation(Protocol):
 
     p: Any
     robot: int
-    world: Any
+    world: DoorWorld
     profile: RobotProfile
     link_index: dict[str, int]
     grasp_cid: int | None

@@ -17,7 +17,8 @@ only the episode is timed, the recording's loading and the controller's model
 included. It is the recording's duration over the re-run's wall time (median of
 ``--repeats``); the live episode's wall time is the baseline beside it.
 ``replay_speed_x_open_only`` is the same for the opening alone, which has less
-waiting in it.
+waiting in it. ``--episodes open`` times only that one (a quick check of the
+figures; the suite uses it), ``--episodes open_close`` only the headline.
 """
 
 from __future__ import annotations
@@ -93,6 +94,10 @@ def _replay_speed(args, tmp: str, close: bool) -> dict:
             "live_wall_s": live_wall, "vs_live_x": live_wall / wall, "bit_exact": same, "success": live.ok}
 
 
+# which door episodes ``--episodes`` replays: the app's whole job, the opening alone, or both
+EPISODES = {"both": ("open_close", "open"), "open_close": ("open_close",), "open": ("open",)}
+
+
 def _ci90(ratios: list[float]) -> list[float]:
     rng = np.random.default_rng(0)
     r = np.asarray(ratios, float)
@@ -104,15 +109,16 @@ def run_bench_record(args) -> int:
     from tqdm import tqdm
 
     blocks = max(2, round(args.seconds / args.block))
-    with tempfile.TemporaryDirectory() as tmp, tqdm(total=blocks + 3, desc="record benchmark", unit="block",
+    total = blocks + 1 + len(EPISODES[args.episodes])
+    with tempfile.TemporaryDirectory() as tmp, tqdm(total=total, desc="record benchmark", unit="block",
                                                     file=sys.stderr) as bar:
         path = Path(tmp) / "bench.mcap"
         walls, recorded, dropped = _tick_blocks(args, path, bar)
         size = path.stat().st_size
         bar.set_description("replay benchmark")
         replays = {}
-        for name, close in (("open_close", True), ("open", False)):
-            replays[name] = _replay_speed(args, tmp, close)
+        for name in EPISODES[args.episodes]:
+            replays[name] = _replay_speed(args, tmp, name == "open_close")
             bar.update(1)
     # consecutive blocks pair up (off-on, on-off, ...); the median of the pairs' ratios is the figure
     ratios = []
@@ -133,7 +139,8 @@ def run_bench_record(args) -> int:
            "mb_per_min": size / 1e6 / recorded_s * 60,
            "dropped_messages": dropped,
            # the app's whole episode (open, then close) is the headline; opening alone is beside it
-           "replay_speed_x": replays["open_close"]["speed_x"], "replay_speed_x_open_only": replays["open"]["speed_x"],
+           "replay_speed_x": replays.get("open_close", {}).get("speed_x"),
+           "replay_speed_x_open_only": replays.get("open", {}).get("speed_x"),
            "replay_bit_exact": all(r["bit_exact"] for r in replays.values()),
            "episode_door_seed": args.door_seed, "replay_episodes": replays}
     print(f"tick with recording off {out['tick_ms_recording_off']:.2f} ms, on {out['tick_ms_recording_on']:.2f} ms: "

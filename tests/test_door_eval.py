@@ -97,3 +97,18 @@ def test_resume_refuses_the_journal_of_another_evaluation(tmp_path, monkeypatch)
         pass
     with pytest.raises(door_eval.RomeoError, match="journal of another evaluation"):
         door_eval.run(_args(tmp_path, seed=4, resume=True))
+
+
+def _pid(job: int) -> int:
+    import os
+
+    return os.getpid()
+
+
+def test_a_worker_process_is_replaced_after_its_share_of_episodes(monkeypatch):
+    """A long evaluation's memory stays bounded: no worker runs more than ``EPISODES_PER_WORKER``."""
+    from collections import Counter
+
+    monkeypatch.setattr(door_eval, "EPISODES_PER_WORKER", 2)
+    runs = Counter(door_eval._episodes(list(range(6)), 2, run=_pid))
+    assert sum(runs.values()) == 6 and len(runs) >= 3 and max(runs.values()) <= 2, runs

@@ -63,6 +63,8 @@ def build_parser() -> argparse.ArgumentParser:
     br.add_argument("--camera-hz", type=float, default=15.0)
     br.add_argument("--repeats", type=int, default=3, help="timed replays of the episode")
     br.add_argument("--door-seed", type=int, default=109, help="the door episode recorded and replayed")
+    br.add_argument("--episodes", choices=("both", "open_close", "open"), default="both",
+                    help="which door episodes are recorded and replayed (open then close, the opening alone)")
     br.add_argument("--app", default="door_opening", help="the installed app whose episode is recorded and replayed")
     br.add_argument("--json", help="write the figures here")
     br.set_defaults(fn=cmd_bench_record)

@@ -235,15 +235,27 @@ def run(args) -> int:
     return 0
 
 
-def _episodes(jobs: list, workers: int):
-    """The episodes' rows as they finish: in this process, or in ``workers`` spawned ones."""
+# episodes a worker process runs before a fresh one takes its place
+EPISODES_PER_WORKER = 25
+
+
+def _episodes(jobs: list, workers: int, run=None):
+    """The episodes' rows as they finish: in this process, or in ``workers`` spawned ones.
+
+    A process that has run many episodes holds on to memory (one measured
+    ~12 MB more per door, 1.3 GB after 97): each worker is replaced after
+    ``EPISODES_PER_WORKER``, so a long evaluation's memory stays bounded.
+    Episodes are seeded and independent, so which process ran one changes
+    nothing in its row. ``run``: what each job runs (the episode).
+    """
+    run = run or _episode
     if workers == 1 or len(jobs) <= 1:
-        yield from map(_episode, jobs)
+        yield from map(run, jobs)
         return
     import multiprocessing as mp
 
-    with mp.get_context("spawn").Pool(workers) as pool:
-        yield from pool.imap_unordered(_episode, jobs)
+    with mp.get_context("spawn").Pool(workers, maxtasksperchild=EPISODES_PER_WORKER) as pool:
+        yield from pool.imap_unordered(run, jobs)
 
 
 class Journal:

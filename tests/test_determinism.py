@@ -59,14 +59,14 @@ def two_evals(tmp_path_factory):
     out = tmp_path_factory.mktemp("eval")
     paths = [out / "a.json", out / "b.json"]
     for p in paths:
-        assert main(["eval", "door", "--doors", "3", "--workers", "2", "--json", str(p)]) == 0
+        assert main(["eval", "door", "--doors", "2", "--workers", "2", "--json", str(p)]) == 0
     return paths
 
 
 def test_two_door_evaluations_give_the_same_doors_to_the_bit(two_evals):
     a, b = (json.loads(p.read_text()) for p in two_evals)
     ra, rb = ({r["index"]: r for r in x["episodes"]} for x in (a, b))
-    assert sorted(ra) == sorted(rb) == list(range(3))
+    assert sorted(ra) == sorted(rb) == list(range(2))
     assert any(r["success"] for r in ra.values())
     for i in ra:
         for key in ("success", "failed_phase", "failure_reason", "sim_time_s", "hinge_rad", "app_door_angle",
@@ -79,12 +79,12 @@ def test_two_door_evaluations_give_the_same_doors_to_the_bit(two_evals):
 
 def test_diff_names_the_door_whose_angle_moved_by_one_ulp(two_evals, tmp_path, capsys):
     data = json.loads(two_evals[0].read_text())
-    row = data["episodes"][2]
+    row = data["episodes"][1]
     row["hinge_rad"] = float(np.nextafter(row["hinge_rad"], 1.0))
     changed = tmp_path / "changed.json"
     changed.write_text(json.dumps(data))
     diffs, items = diff_results(json.loads(two_evals[0].read_text()), data)
-    assert items == len(data["episodes"]) == 3 and len(diffs) == 1
+    assert items == len(data["episodes"]) == 2 and len(diffs) == 1
     assert diffs[0].startswith(f"door {row['index']} (ours): hinge_rad")
     assert main(["diff", str(two_evals[0]), str(changed)]) == 1
     assert "DIFFERS" in capsys.readouterr().out

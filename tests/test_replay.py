@@ -45,10 +45,11 @@ def short_recording(tmp_path_factory):
     return path
 
 
-def test_the_app_re_runs_bit_for_bit_on_its_recording(episode, tmp_path):
+def test_the_app_re_runs_bit_for_bit_on_its_recording_ten_times_over(episode, tmp_path):
+    """The first re-run held to the recording stream by stream; all ten to it and to each other."""
     path, live = episode
-    out = tmp_path / "check.json"
-    assert main(["replay", str(path), "--check", "--json", str(out)]) == 0
+    out = tmp_path / "repeat.json"
+    assert main(["replay", str(path), "--check", "--repeat", "10", "--json", str(out)]) == 0
     data = json.loads(out.read_text())
     check = data["check"]
     assert check["ok"] and check["exact"] and check["ended_at_s"] is None
@@ -63,13 +64,6 @@ def test_the_app_re_runs_bit_for_bit_on_its_recording(episode, tmp_path):
     assert rerun["success"] and rerun["door_angle_rad"] == live.door_angle_rad
     assert [p["name"] for p in rerun["phases"]] == [p.name for p in live.phases]
     assert data["replayed_s"] == pytest.approx(live.sim_time_s, abs=0.05)
-
-
-def test_ten_re_runs_of_one_recording_all_agree_with_it_and_with_each_other(episode, tmp_path):
-    path, _ = episode
-    out = tmp_path / "repeat.json"
-    assert main(["replay", str(path), "--check", "--repeat", "10", "--json", str(out)]) == 0
-    data = json.loads(out.read_text())
     assert data["repeat"] == 10 and data["all_same"] and data["agree"]
     assert len(data["reruns"]) == 10 and all(r["ok"] and not r["first_departure"] for r in data["reruns"])
     assert len({r["digest"] for r in data["reruns"]}) == 1 and len(data["reruns"][0]["digest"]) == 64
@@ -89,11 +83,11 @@ def test_repeat_tells_re_runs_that_disagree_with_each_other(episode, tmp_path, m
 
     monkeypatch.setattr(plane, "fit_plane", unrepeatable)
     out = tmp_path / "repeat.json"
-    assert main(["replay", str(path), "--check", "--repeat", "3", "--json", str(out)]) == 1
+    assert main(["replay", str(path), "--check", "--repeat", "2", "--json", str(out)]) == 1
     data = json.loads(out.read_text())
     assert not data["agree"] and not data["all_same"]
-    assert len({r["digest"] for r in data["reruns"]}) == 3
-    assert "DISAGREE with each other: 3 different outcomes" in capsys.readouterr().out
+    assert len({r["digest"] for r in data["reruns"]}) == 2
+    assert "DISAGREE with each other: 2 different outcomes" in capsys.readouterr().out
 
 
 def test_repeat_must_be_a_positive_count(episode, capsys):

@@ -5,6 +5,9 @@ from __future__ import annotations
 import argparse
 import json
 import math
+from types import SimpleNamespace
+
+import pytest
 
 from apps.door_opening.tools import eval_door as door_eval
 from romeo_sdk.errors import DoorSpecError
@@ -39,15 +42,17 @@ def test_a_door_refused_at_setup_is_a_failed_row_and_the_batch_goes_on(tmp_path,
     assert out.with_suffix(".png").stat().st_size > 10_000
 
 
-def _cheap_episodes(monkeypatch, calls: list[int], die_at: int | None = None):
-    """Episodes that take no simulator: every door refused at setup (a real row), counted; the
-    ``die_at``-th call is a kill (KeyboardInterrupt) mid-batch."""
+def _cheap_episodes(monkeypatch, calls: list[int], die_at: int | None = None, jobs: list | None = None):
+    """Episodes that take no simulator: every door refused at setup (a real row), counted (and their
+    ``jobs`` kept); the ``die_at``-th call is a kill (KeyboardInterrupt) mid-batch."""
+    jobs = [] if jobs is None else jobs
 
     def episode(job):
         calls.append(job[1])
         if die_at is not None and len(calls) == die_at:
             raise KeyboardInterrupt
-        return door_eval._setup_failed(*job, DoorSpecError(f"door {job[1]} refused"))
+        jobs.append(job)
+        return door_eval._setup_failed(*job[:5], DoorSpecError(f"door {job[1]} refused"))
 
     monkeypatch.setattr(door_eval, "_episode", episode)
 
@@ -112,3 +117,31 @@ def test_a_worker_process_is_replaced_after_its_share_of_episodes(monkeypatch):
     monkeypatch.setattr(door_eval, "EPISODES_PER_WORKER", 2)
     runs = Counter(door_eval._episodes(list(range(6)), 2, run=_pid))
     assert sum(runs.values()) == 6 and len(runs) >= 3 and max(runs.values()) <= 2, runs
+
+
+def test_settings_reach_every_episode_and_a_typo_is_refused_before_any_runs(tmp_path, monkeypatch, capsys):
+    monkeypatch.setenv("ROMEO_HANDLES", str(tmp_path / "none"))
+    calls: list[int] = []
+    _cheap_episodes(monkeypatch, calls)
+    with pytest.raises(door_eval.RomeoError, match="pull"):
+        door_eval.run(_args(tmp_path, set=["pull.sped=0.2"]))
+    assert calls == [] and not (tmp_path / "eval.episodes.jsonl").exists()
+
+    jobs: list = []
+    _cheap_episodes(monkeypatch, calls, jobs=jobs)
+    assert door_eval.run(_args(tmp_path, set=["pull.speed=0.2"])) == 0
+    assert [j[5] for j in jobs] == [{"pull.speed": 0.2}] * 5
+    assert json.loads((tmp_path / "eval.json").read_text())["overrides"] == {"pull.speed": 0.2}
+    assert "--set pull.speed=0.2" in capsys.readouterr().out  # how to replay a failing door with it
+
+
+def test_an_episode_runs_the_app_with_the_settings_it_was_given(monkeypatch):
+    seen = {}
+
+    class App:
+        def __init__(self, robot, config, on_phase):
+            seen["speed"] = config.pull.speed
+
+    monkeypatch.setattr("apps.door_opening.app.DoorOpeningApp", App)
+    door_eval._app(SimpleNamespace(profile=SimpleNamespace(name="romeo")), "ours", None, {"pull.speed": 0.123})
+    assert seen["speed"] == 0.123

@@ -45,6 +45,9 @@ class DoorOpeningPlugin(AppPlugin):
         de.add_argument("--handles", help="folder of mesh-handle folders (default: ../shared/handles or "
                                           "$ROMEO_HANDLES)")
         de.add_argument("--json", default="out/eval_door.json")
+        de.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                        help="a door-app setting for every episode, as for romeo door (repeatable; "
+                             "e.g. pull.speed=0.2); unknown names are refused")
         de.add_argument("--resume", action="store_true",
                         help="run only the doors a killed run of this evaluation left undone (its journal, "
                              "NAME.episodes.jsonl beside --json)")

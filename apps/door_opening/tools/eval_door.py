@@ -92,7 +92,7 @@ def _click(robot) -> tuple[float, float]:
 
 
 def run_episode(seed: int, index: int, mode: str = "ours", close: bool = False,
-                mesh_dirs: tuple[str, ...] = ()) -> dict:
+                mesh_dirs: tuple[str, ...] = (), overrides: dict | None = None) -> dict:
     from romeo_sdk.registry import open_robot
 
     try:
@@ -109,7 +109,7 @@ def run_episode(seed: int, index: int, mode: str = "ours", close: bool = False,
             if name == "retract" and event in ("ok", "failed"):
                 judged.update(_judge_open(robot, monitor))
 
-        app = _app(robot, mode, on_phase)
+        app = _app(robot, mode, on_phase, overrides or {})
         try:
             res = app.run(close=close)
         except RomeoError as e:  # never lose a batch to one door
@@ -130,13 +130,16 @@ def run_episode(seed: int, index: int, mode: str = "ours", close: bool = False,
     return row
 
 
-def _app(robot, mode: str, on_phase):
-    """The door app, or the 2017 recipe with the evaluator clicking on the handle as its operator did."""
+def _app(robot, mode: str, on_phase, overrides: dict):
+    """The door app (``overrides`` set on the robot's configuration), or the 2017 recipe with the
+    evaluator clicking on the handle as its operator did (its numbers are 2017's: no overrides)."""
     from ..app import DoorOpeningApp
+    from ..config import DoorAppConfig
     from ..seed_recipe import LOOK_2017, SeedRecipe
 
     if mode != "seed":
-        return DoorOpeningApp(robot, on_phase=on_phase)
+        config = DoorAppConfig.for_robot(robot.profile.name).with_overrides(overrides, where="--set")
+        return DoorOpeningApp(robot, config=config, on_phase=on_phase)
     # the 2017 demo looked with its own head pose before the click
     app = SeedRecipe(robot, on_phase=on_phase)
     head = next(iter(robot.heads.values()))
@@ -178,6 +181,18 @@ def _episode(job):
     return run_episode(*job)
 
 
+def _overrides(args) -> dict:
+    """``--set NAME=VALUE`` for every episode of the app, checked before any episode runs: a typo
+    refused at once, not after an hour of doors run on the defaults."""
+    from romeo_sdk.cli.replay import parse_overrides
+
+    from ..config import DoorAppConfig
+
+    overrides = parse_overrides(getattr(args, "set", None) or [])
+    DoorAppConfig.for_robot("romeo").with_overrides(overrides, where="--set")
+    return overrides
+
+
 def run(args) -> int:
     from tqdm import tqdm
 
@@ -188,9 +203,13 @@ def run(args) -> int:
     if args.workers < 1:
         raise RomeoError("--workers must be at least 1")
     mesh_dirs = tuple(str(d) for d in (handle_dirs(args.handles) if args.handles else default_handle_dirs()))
+    overrides = _overrides(args)
     modes = ["ours", "seed"] if args.mode == "both" else [args.mode]
-    jobs = [(args.seed, i, m, args.close, mesh_dirs) for m in modes for i in range(args.doors)]
-    journal = Journal(Path(args.json), {"seed": args.seed, "close": args.close, "mesh_handles": list(mesh_dirs)})
+    jobs = [(args.seed, i, m, args.close, mesh_dirs, overrides) for m in modes for i in range(args.doors)]
+    header = {"seed": args.seed, "close": args.close, "mesh_handles": list(mesh_dirs)}
+    if overrides:  # (a journal without them is the defaults' evaluation)
+        header["overrides"] = overrides
+    journal = Journal(Path(args.json), header)
     done = journal.resume(jobs) if getattr(args, "resume", False) else journal.start()
     rows: list[dict] = list(done.values())
     todo = [j for j in jobs if (j[2], j[1]) not in done]
@@ -201,7 +220,8 @@ def run(args) -> int:
             bar.set_postfix(ok=sum(x["success"] for x in rows))
             bar.update(1)
     rows.sort(key=lambda r: (r["mode"], r["index"]))
-    out: dict = {"doors": args.doors, "seed": args.seed, "close": args.close, "mesh_handles": list(mesh_dirs)}
+    out: dict = {"doors": args.doors, "seed": args.seed, "close": args.close, "mesh_handles": list(mesh_dirs),
+                 "overrides": overrides}
     for m in modes:
         sel = [r for r in rows if r["mode"] == m]
         fig = _figures(sel, args.close)
@@ -226,7 +246,8 @@ def run(args) -> int:
     out["episodes"] = rows
     write_figures(json_path, out)
     if failing:
-        print(f"wrote {len(failing)} failing door specs to {fail_dir} (replay one: romeo door --door FILE)")
+        sets = "".join(f" --set {k}={json.dumps(v)}" for k, v in overrides.items())
+        print(f"wrote {len(failing)} failing door specs to {fail_dir} (replay one: romeo door --door FILE{sets})")
     from .eval_report import write_door_report
 
     png = write_door_report(rows, json_path.with_suffix(".png"))

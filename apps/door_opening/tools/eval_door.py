@@ -181,6 +181,14 @@ def _episode(job):
     return run_episode(*job)
 
 
+def _journal_header(args, mesh_dirs: tuple[str, ...], overrides: dict) -> dict:
+    """What makes two evaluations the same one (a resume refuses another's journal)."""
+    header = {"seed": args.seed, "close": args.close, "mesh_handles": list(mesh_dirs)}
+    if overrides:  # (a journal without them is the defaults' evaluation)
+        header["overrides"] = overrides
+    return header
+
+
 def _overrides(args) -> dict:
     """``--set NAME=VALUE`` for every episode of the app, checked before any episode runs: a typo
     refused at once, not after an hour of doors run on the defaults."""
@@ -206,10 +214,7 @@ def run(args) -> int:
     overrides = _overrides(args)
     modes = ["ours", "seed"] if args.mode == "both" else [args.mode]
     jobs = [(args.seed, i, m, args.close, mesh_dirs, overrides) for m in modes for i in range(args.doors)]
-    header = {"seed": args.seed, "close": args.close, "mesh_handles": list(mesh_dirs)}
-    if overrides:  # (a journal without them is the defaults' evaluation)
-        header["overrides"] = overrides
-    journal = Journal(Path(args.json), header)
+    journal = Journal(Path(args.json), _journal_header(args, mesh_dirs, overrides))
     done = journal.resume(jobs) if getattr(args, "resume", False) else journal.start()
     rows: list[dict] = list(done.values())
     todo = [j for j in jobs if (j[2], j[1]) not in done]

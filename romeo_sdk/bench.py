@@ -2,10 +2,12 @@
 
 Wall-clock time is read here, in the benchmark, never in control logic.
 Baselines measured in the same run (these machines are noisy):
+- the first render path listed (TinyRenderer by default): every other path's
+  rates are also given as a ratio to its rates;
 - ``realtime_factor_no_camera``: the same 100 Hz control loop without the camera,
-  so ``camera_cost_ratio`` says how much of the loop the camera takes;
-- ``render_ms_empty_qvga``: a QVGA render with the robot and door moved away,
-  TinyRenderer's fixed cost per frame.
+  so ``camera_cost_ratio_<path>`` says how much of the loop the camera takes;
+- ``render_ms_empty_<path>``: a QVGA render with nothing in view, the path's
+  fixed cost per frame.
 """
 
 from __future__ import annotations
@@ -59,45 +61,80 @@ def _control_loop(robot, seconds: float, camera_hz: float | None) -> float:
     return (clock.now() - t_start) / wall
 
 
-def run_bench(args: argparse.Namespace) -> int:
+def _with_renderer(backend: str, renderer: str) -> str:
+    """``backend`` with ``renderer=`` set (replacing one the URI already had)."""
+    base, _, query = backend.partition("?")
+    kept = [kv for kv in query.split("&") if kv and not kv.startswith("renderer=")]
+    return base + "?" + "&".join([*kept, f"renderer={renderer}"])
+
+
+def _aim_and_ready(robot, spec) -> bool:
+    """Head on the handle, arm in its ready posture, as an app looking at the door has them;
+    returns whether the hand is in the image (the claim "robot in view")."""
     from romeo_sdk.control.aim import head_toward
     from romeo_sdk.control.posture import drive_to
-    from romeo_sdk.registry import open_robot
-    from romeo_sdk.world.door_spec import DoorSpec
 
-    spec = DoorSpec.random(args.door_seed)
+    prof = robot.profile
+    spec_arm = prof.arm_on(spec.robot.shoulder)  # the arm the door's placement is for
+    arm = robot.arms[spec_arm.name]
+    gt = robot.ground_truth
+    if gt is not None:
+        robot.head.set_targets(head_toward(robot, gt.T_base_handle()[:3, 3]), speed=0.6)
+    drive_to(arm, robot.clock, prof.posture(spec_arm.posture_name("ready"), arm.joint_names), timeout=2.5)
+    robot.clock.sleep(0.5)
+    frame = robot.camera.read()
+    if gt is None:
+        return False
+    p = np.linalg.inv(frame.T_base_camera) @ gt.T_base_hand(spec_arm.name)[:, 3]
+    k = frame.intrinsics
+    if p[2] <= 0:
+        return False
+    u, v = k.fx * p[0] / p[2] + k.cx, k.fy * p[1] / p[2] + k.cy
+    return bool(0 <= u < k.width and 0 <= v < k.height)
+
+
+def _measure_path(uri: str, spec, args: argparse.Namespace, no_camera: bool) -> dict[str, float | str]:
+    from romeo_sdk.registry import open_robot
+
     out: dict[str, float | str] = {}
-    with open_robot(args.backend, world=spec, seed=0) as robot:
-        prof = robot.profile
-        spec_arm = prof.arm_on(spec.robot.shoulder)  # the arm the door's placement is for
-        arm = robot.arms[spec_arm.name]
-        gt = robot.ground_truth
-        if gt is not None:  # the camera on the handle, as an app looking at the door would have it
-            robot.head.set_targets(head_toward(robot, gt.T_base_handle()[:3, 3]), speed=0.6)
-        drive_to(arm, robot.clock, prof.posture(spec_arm.posture_name("ready"), arm.joint_names), timeout=2.5)
-        robot.clock.sleep(0.5)
-        frame = robot.camera.read()
-        hand_px = None
-        gt = robot.ground_truth
-        if gt is not None:  # check the claim "robot in view": project the hand into the image
-            p = np.linalg.inv(frame.T_base_camera) @ gt.T_base_hand(spec_arm.name)[:, 3]
-            k = frame.intrinsics
-            if p[2] > 0:
-                hand_px = (k.fx * p[0] / p[2] + k.cx, k.fy * p[1] / p[2] + k.cy)
-        out["robot_hand_in_view"] = str(
-            hand_px is not None and 0 <= hand_px[0] < frame.intrinsics.width
-            and 0 <= hand_px[1] < frame.intrinsics.height)
+    with open_robot(uri, world=spec, seed=0) as robot:
+        out["robot_hand_in_view"] = str(_aim_and_ready(robot, spec))
         out["rgbd_hz_vga"] = _rates(robot, "vga", args.frames)
         out["rgbd_hz_qvga"] = _rates(robot, "qvga", args.frames)
         out["realtime_factor"] = _control_loop(robot, args.sim_seconds, camera_hz=15.0)
-        out["realtime_factor_no_camera"] = _control_loop(robot, args.sim_seconds, camera_hz=None)
-        out["camera_cost_ratio"] = 1 - out["realtime_factor"] / out["realtime_factor_no_camera"]
+        if no_camera:
+            out["realtime_factor_no_camera"] = _control_loop(robot, args.sim_seconds, camera_hz=None)
         hw = robot.hardware
         if hasattr(hw, "render_empty_ms"):
             out["render_ms_empty_qvga"] = hw.render_empty_ms("qvga")
-    step = robot.hardware.clock_step
-    out["physics_hz"] = 1.0 / step if step else float("nan")
-    out["backend"] = args.backend
+        step = hw.clock_step
+        out["physics_hz"] = 1.0 / step if step else float("nan")
+    return out
+
+
+def run_bench(args: argparse.Namespace) -> int:
+    """Each render path in turn on the same door; the first path listed is the baseline of the ratios."""
+    from romeo_sdk.world.door_spec import DoorSpec
+
+    spec = DoorSpec.random(args.door_seed)
+    renderers = [r for r in (args.renderers or "").split(",") if r] if args.backend.startswith("pybullet") else []
+    paths = [(r, _with_renderer(args.backend, r)) for r in renderers] or [("", args.backend)]
+    out: dict[str, float | str] = {"backend": args.backend, "render_paths": ",".join(r for r, _ in paths)}
+    per_path = {}
+    for i, (name, uri) in enumerate(paths):
+        print(f"[bench] render path {name or uri}: {uri}", file=sys.stderr)
+        per_path[name] = fig = _measure_path(uri, spec, args, no_camera=i == 0)
+        if "realtime_factor_no_camera" in fig:
+            out["realtime_factor_no_camera"] = fig.pop("realtime_factor_no_camera")
+        out.update({f"{k}_{name}" if name else k: v for k, v in fig.items()})
+    base = paths[0][0]
+    for name, fig in per_path.items():
+        if name and name != base:
+            for res in ("qvga", "vga"):
+                out[f"rgbd_speedup_{res}_{name}"] = fig[f"rgbd_hz_{res}"] / per_path[base][f"rgbd_hz_{res}"]
+    for name, fig in per_path.items():
+        key = f"camera_cost_ratio_{name}" if name else "camera_cost_ratio"
+        out[key] = 1 - fig["realtime_factor"] / out["realtime_factor_no_camera"]
     print_figures(out)
     if args.json:
         write_figures(args.json, out, indent=2)

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Sourced by scripts/demo and scripts/test: makes ./.venv ready, idempotently.
 # - finds a Python 3.11 or 3.12 (qi, the NAOqi client, has no wheels past 3.12);
-# - installs the system library open3d links (libusb-1.0) when run as root,
+# - installs the system libraries open3d links (libusb-1.0) and the EGL renderer needs
+#   (Mesa's EGL and llvmpipe) when run as root,
 #   or says exactly what to install when not;
 # - installs the SDK and its backend plugins, editable, into .venv.
 set -euo pipefail
@@ -28,6 +29,10 @@ need_system_libs() {
   ldconfig -p 2>/dev/null | grep -q 'libusb-1.0.so.0' || missing+=(libusb-1.0-0)
   ldconfig -p 2>/dev/null | grep -q 'libGL.so.1' || missing+=(libgl1)
   ldconfig -p 2>/dev/null | grep -q 'libgomp.so.1' || missing+=(libgomp1)
+  # pybullet?renderer=egl: the EGL loader, Mesa's EGL and its software rasteriser (llvmpipe)
+  ldconfig -p 2>/dev/null | grep -q 'libEGL.so.1' || missing+=(libegl1)
+  ldconfig -p 2>/dev/null | grep -q 'libEGL_mesa.so.0' || missing+=(libegl-mesa0)
+  [ -n "$(ls /usr/lib/*/dri/swrast_dri.so /usr/lib/dri/swrast_dri.so 2>/dev/null)" ] || missing+=(libgl1-mesa-dri)
   echo "${missing[@]:-}"
 }
 

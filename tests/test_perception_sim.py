@@ -17,13 +17,13 @@ from romeo_sdk.world.door_spec import DoorSpec
 from tests.conftest import mesh_handle_dirs
 
 
-def _head_camera_view(spec: DoorSpec, seed: int = 0, frames: int = 4):
+def _head_camera_view(spec: DoorSpec, seed: int = 0, frames: int = 4, backend: str = "pybullet"):
     """What the robot sees in the door app's look posture for the arm on the side it stands for, plus the
     true handle in the camera frame."""
     from apps.door_opening.config import DoorAppConfig
 
     look = DoorAppConfig.for_robot("romeo").postures
-    with open_robot("pybullet", world=spec, seed=seed) as r:
+    with open_robot(backend, world=spec, seed=seed) as r:
         arm = r.profile.arm_on(spec.robot.shoulder)
         r.head.set_targets({j: look[arm.name]["look_door"][j] for j in r.head.joint_names}, speed=0.5)
         r.clock.sleep(1.5)

@@ -1,6 +1,12 @@
 """The PyBullet backend: ``pybullet`` or ``pybullet?gui=1`` (options: ``noise=0``,
 ``physics_hz=200``, ``joint_offsets=1`` for a seeded per-joint encoder bias of up to
-2 deg, or ``joint_offsets=<deg>``).
+2 deg, or ``joint_offsets=<deg>``, ``renderer=tiny|egl``).
+
+Renderers. ``tiny`` (the default) is PyBullet's TinyRenderer, on one core;
+``egl`` is PyBullet's EGL plugin on whatever OpenGL driver the machine has
+(Mesa's llvmpipe, on several cores, where there is no GPU). Their depth images
+agree to tens of micrometres; the EGL plugin shades by its own fixed light, so
+its colours are brighter. ``romeo bench sim`` measures both.
 
 Robot. ROMEO from the profile's URDF (light render meshes, original collision
 meshes), fixed-base, lifted so its sole touches the floor, placed relative to
@@ -34,12 +40,14 @@ from collections.abc import Sequence
 import numpy as np
 
 from romeo_backend_pybullet.camera import (
+    PIXEL_OFFSET,
+    RENDERERS,
     apply_noise,
     projection_matrix,
     view_matrix,
     zbuffer_to_depth,
 )
-from romeo_backend_pybullet.door_world import DoorWorld
+from romeo_backend_pybullet.door_world import DoorWorld, visual_mesh
 from romeo_backend_pybullet.ground_truth import PyBulletGroundTruth
 from romeo_backend_pybullet.render_assets import cache_root, render_urdf
 from romeo_backend_pybullet.sim_clock import SimClock
@@ -73,6 +81,10 @@ class PyBulletHardware(Hardware):
             raise DoorSpecError(f"the pybullet backend needs a DoorSpec world, got {type(spec).__name__}")
         self.spec = spec.validate()
         self.gui = uri.flag("gui")
+        self.renderer = uri.query.get("renderer", "tiny")
+        if self.renderer not in RENDERERS:
+            raise CommandError(f"renderer {self.renderer!r} unknown; choose one of {', '.join(RENDERERS)} "
+                               f"(for example pybullet?renderer=egl)")
         self.noise = uri.flag("noise", True)
         # joint-offset error model: encoders read the true angle plus a seeded per-joint bias,
         # so forward kinematics misses the true hand pose, as on ROMEO's cable-driven joints
@@ -114,10 +126,12 @@ class PyBulletHardware(Hardware):
         p.setPhysicsEngineParameter(fixedTimeStep=self.dt, numSolverIterations=50,
                                     deterministicOverlappingPairs=1)
         p.setGravity(0, 0, -9.81)
+        if self.renderer == "egl":
+            self._load_egl(p)
         if self.gui:
             p.configureDebugVisualizer(p.COV_ENABLE_GUI, 0)
         self.rng = np.random.default_rng(self.options.seed)
-        self.world = DoorWorld(p, self.spec)
+        self.world = DoorWorld(p, self.spec, mesh_files=self.renderer != "tiny")
         self._load_robot()
         self._render_cache: dict[str, tuple[int, RGBDFrame]] = {}
         if self.offset_deg > 0:
@@ -129,6 +143,19 @@ class PyBulletHardware(Hardware):
                     rng = np.random.default_rng([self.options.seed or 0, 20260213, zlib.crc32(n.encode())])
                     self.bias[n] = float(np.radians(rng.uniform(-self.offset_deg, self.offset_deg)))
 
+    def _load_egl(self, p) -> None:
+        """PyBullet's EGL renderer plugin, loaded before any body (it only draws shapes created after it)."""
+        import importlib.util
+
+        found = importlib.util.find_spec("eglRenderer")
+        with quiet_stdout(stderr=True):
+            plugin = p.loadPlugin(found.origin, "_eglRendererPlugin") if found and found.origin else -1
+        if plugin < 0:
+            self.disconnect()
+            raise BackendUnavailableError(
+                "pybullet's EGL renderer did not load: it needs an EGL driver (Mesa's libegl1 and "
+                "libgl1-mesa-dri, which scripts/bootstrap.sh installs); or use pybullet?renderer=tiny")
+
     def disconnect(self) -> None:
         copy = getattr(self, "_collision_copy", None)
         if copy is not None:
@@ -136,7 +163,8 @@ class PyBulletHardware(Hardware):
             copy[0].disconnect()
         if self.p is not None:
             try:
-                self.p.disconnect()
+                with quiet_stdout(self.renderer != "tiny", stderr=True):  # the EGL plugin's goodbye
+                    self.p.disconnect()
             finally:
                 self.p = None
 
@@ -233,9 +261,9 @@ class PyBulletHardware(Hardware):
                 write_png(png, marker_image(spec))
             h = spec.size / 2 * (1 + 2 * BORDER)
             # image top-left at (-h, +h): the marker frame of OpenCV's square (x right, y up, z out)
-            vis = p.createVisualShape(p.GEOM_MESH, vertices=[[-h, -h, 0], [h, -h, 0], [h, h, 0], [-h, h, 0]],
-                                      indices=[0, 1, 2, 0, 2, 3], uvs=[[0, 0], [1, 0], [1, 1], [0, 1]],
-                                      normals=[[0, 0, 1]] * 4)
+            quad = {"vertices": [[-h, -h, 0], [h, -h, 0], [h, h, 0], [-h, h, 0]], "indices": [0, 1, 2, 0, 2, 3],
+                    "uvs": [[0, 0], [1, 0], [1, 1], [0, 1]], "normals": [[0, 0, 1]] * 4}
+            vis = visual_mesh(p, quad, self.renderer != "tiny")
             body = p.createMultiBody(0, -1, vis, [0, 0, -10])
             p.changeVisualShape(body, -1, textureUniqueId=p.loadTexture(str(png)), rgbaColor=[1, 1, 1, 1])
             self.markers.append((body, spec.frame, T_frame_marker(spec)))
@@ -409,8 +437,9 @@ class PyBulletHardware(Hardware):
         near, far = RENDER_NEAR_FAR, k.max_range + 0.5
         lk = dict(DEFAULT_LIGHT, **(light or {}))
         self._place_markers()
-        img = self.p.getCameraImage(k.width, k.height, view_matrix(T_world_cam), projection_matrix(k, near, far),
-                                    renderer=self.pb.ER_TINY_RENDERER, flags=self.pb.ER_NO_SEGMENTATION_MASK,
+        proj = projection_matrix(k, near, far, PIXEL_OFFSET[self.renderer])
+        img = self.p.getCameraImage(k.width, k.height, view_matrix(T_world_cam), proj,
+                                    renderer=self._renderer_flag(), flags=self.pb.ER_NO_SEGMENTATION_MASK,
                                     lightDirection=list(lk["direction"]), lightAmbientCoeff=lk["ambient"],
                                     lightDiffuseCoeff=lk["diffuse"], lightSpecularCoeff=lk["specular"],
                                     shadow=0)
@@ -422,6 +451,9 @@ class PyBulletHardware(Hardware):
             self._frame_counter += 1
             frames.append(RGBDFrame(rgb, depth, self.clock.now(), self._frame_counter, k, T_base_cam.copy()))
         return frames
+
+    def _renderer_flag(self) -> int:
+        return self.pb.ER_TINY_RENDERER if self.renderer == "tiny" else self.pb.ER_BULLET_HARDWARE_OPENGL
 
     def set_joint_positions(self, positions: dict[str, float]) -> None:
         """Teleport joints (evaluation scenes only) and hold them there."""
@@ -443,7 +475,7 @@ class PyBulletHardware(Hardware):
         self._render_cache.clear()
 
     def render_empty_ms(self, resolution: str) -> float:
-        """Benchmark baseline: one render with nothing in view (TinyRenderer's fixed cost)."""
+        """Benchmark baseline: one render with nothing in view (the renderer's fixed cost)."""
         import time
 
         spec = next(iter(self.profile.cameras.values()))
@@ -451,7 +483,7 @@ class PyBulletHardware(Hardware):
         T = make_T(p=[0.0, 0.0, 50.0])  # far above everything, looking up at the sky
         t0 = time.perf_counter()
         self.p.getCameraImage(k.width, k.height, view_matrix(T), projection_matrix(k, 0.05, 2.5),
-                              renderer=self.pb.ER_TINY_RENDERER, flags=self.pb.ER_NO_SEGMENTATION_MASK)
+                              renderer=self._renderer_flag(), flags=self.pb.ER_NO_SEGMENTATION_MASK)
         return 1000 * (time.perf_counter() - t0)
 
     def render_overview(self, width: int, height: int) -> np.ndarray:
@@ -467,7 +499,7 @@ class PyBulletHardware(Hardware):
         eye = target + 1.6 * back - 0.9 * side * self.spec.hinge_sign + np.array([0, 0, 0.9])
         view = p.computeViewMatrix(eye.tolist(), target.tolist(), [0, 0, 1])
         proj = p.computeProjectionMatrixFOV(55, width / height, 0.05, 10)
-        img = p.getCameraImage(width, height, view, proj, renderer=self.pb.ER_TINY_RENDERER,
+        img = p.getCameraImage(width, height, view, proj, renderer=self._renderer_flag(),
                                flags=self.pb.ER_NO_SEGMENTATION_MASK, lightDirection=[1.0, -0.6, 2.0])
         return np.asarray(img[2], dtype=np.uint8).reshape(height, width, 4)[:, :, :3].copy()
 

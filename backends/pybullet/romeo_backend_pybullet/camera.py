@@ -22,18 +22,29 @@ import numpy as np
 
 from romeo_sdk.interfaces.camera import CameraIntrinsics
 
+# Where each renderer samples a pixel, in pixels from its corner (see projection_matrix).
+# Measured, not derived: with these, the two renderers' depth images of one scene agree
+# to tens of micrometres, and TinyRenderer's obeys the intrinsics (perception's tests).
+PIXEL_OFFSET = {"tiny": (0.5, 0.5), "egl": (1.0, 0.0)}
+RENDERERS = tuple(PIXEL_OFFSET)
+
 # optical frame (x right, y down, z forward) -> OpenGL eye frame (x right, y up, z back)
 _OPTICAL_TO_GL = np.diag([1.0, -1.0, -1.0, 1.0])
 
 
-def projection_matrix(k: CameraIntrinsics, near: float, far: float) -> list[float]:
-    """Column-major OpenGL projection for pinhole intrinsics (pixel centres at integers)."""
+def projection_matrix(k: CameraIntrinsics, near: float, far: float,
+                      offset: tuple[float, float] = (0.5, 0.5)) -> list[float]:
+    """Column-major OpenGL projection for pinhole intrinsics (pixel centres at integers).
+
+    ``offset`` is where a renderer samples a pixel, in pixels from its corner, so that
+    the centre of pixel (u, v) sees the ray the intrinsics give it.
+    """
     W, H = k.width, k.height
     P = np.zeros((4, 4))
     P[0, 0] = 2 * k.fx / W
     P[1, 1] = 2 * k.fy / H
-    P[0, 2] = 1 - 2 * (k.cx + 0.5) / W
-    P[1, 2] = 2 * (k.cy + 0.5) / H - 1
+    P[0, 2] = 1 - 2 * (k.cx + offset[0]) / W
+    P[1, 2] = 2 * (k.cy + offset[1]) / H - 1
     P[2, 2] = -(far + near) / (far - near)
     P[2, 3] = -2 * far * near / (far - near)
     P[3, 2] = -1
@@ -57,25 +68,34 @@ def zbuffer_to_depth(zbuf: np.ndarray, near: float, far: float) -> np.ndarray:
 
 def apply_noise(depth: np.ndarray, k: CameraIntrinsics, noise: dict[str, float],
                 rng: np.random.Generator | None) -> np.ndarray:
+    """The noise model above, in place on one float32 copy: at VGA it cost more than a render
+    did, in temporaries. The draws (one normal and one uniform per pixel) and the float32
+    arithmetic are those of the model as first written, so a seed gives the same frames."""
     d = depth.astype(np.float32, copy=True)
     with np.errstate(invalid="ignore"):
         d[(d < k.min_range) | (d > k.max_range)] = np.nan
     if rng is None:
         return d
     z = np.nan_to_num(d, nan=0.0)
-    sigma = noise.get("k", 0.0) * z * z
-    d = d + (rng.standard_normal(d.shape).astype(np.float32) * sigma.astype(np.float32))
+    sigma = noise.get("k", 0.0) * z
+    sigma *= z
+    g = rng.standard_normal(d.shape).astype(np.float32)
+    g *= sigma
+    d += g
     jump = noise.get("edge_jump", 0.0)
     if jump > 0:
         pad = np.pad(np.nan_to_num(depth, nan=10.0), 1, mode="edge")
         c = pad[1:-1, 1:-1]
-        diff = np.maximum.reduce([np.abs(c - pad[:-2, 1:-1]), np.abs(c - pad[2:, 1:-1]),
-                                  np.abs(c - pad[1:-1, :-2]), np.abs(c - pad[1:-1, 2:])])
-        drop = (diff > jump) & (rng.random(d.shape) < noise.get("edge_dropout", 0.0))
-        d[drop] = np.nan
+        edge = np.abs(c - pad[:-2, 1:-1]) > jump
+        for n in (pad[2:, 1:-1], pad[1:-1, :-2], pad[1:-1, 2:]):
+            edge |= np.abs(c - n) > jump
+        edge &= rng.random(d.shape) < noise.get("edge_dropout", 0.0)
+        d[edge] = np.nan
     q = noise.get("quantum", 0.0)
     if q > 0:
-        d = (np.round(d / q) * q).astype(np.float32)
+        d /= q
+        np.round(d, out=d)
+        d *= q
     with np.errstate(invalid="ignore"):
         d[(d < k.min_range) | (d > k.max_range)] = np.nan
     return d

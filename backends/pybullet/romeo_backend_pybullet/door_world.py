@@ -16,6 +16,7 @@ into the strike plate). A ``locked`` latch never releases. The handle's return s
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import partial
 
 import numpy as np
 
@@ -40,7 +41,17 @@ class HandleGeometry:
     R_link_handle: np.ndarray  # handle frame in the handle link frame
 
 
-def _box(p, half, pos, rgba, faces=("+x",)):
+def visual_mesh(p, mesh: dict, mesh_files: bool, **kw) -> int:
+    """A visual shape from inline vertex arrays, or from the same mesh as an OBJ file where
+    the renderer reads files only (the EGL plugin)."""
+    if not mesh_files:
+        return p.createVisualShape(p.GEOM_MESH, **mesh, **kw)
+    from romeo_backend_pybullet.render_assets import mesh_obj
+
+    return p.createVisualShape(p.GEOM_MESH, fileName=str(mesh_obj(**mesh)), **kw)
+
+
+def _box(p, half, pos, rgba, faces=("+x",), mesh_files: bool = False):
     """A static box: full collision box, but only the listed faces are drawn.
 
     TinyRenderer's cost grows with each triangle's screen footprint, and the
@@ -48,7 +59,7 @@ def _box(p, half, pos, rgba, faces=("+x",)):
     face it cut a QVGA frame from ~25 ms to a few ms.
     """
     col = p.createCollisionShape(p.GEOM_BOX, halfExtents=half)
-    vis = p.createVisualShape(p.GEOM_MESH, rgbaColor=rgba, **_faces_mesh(half, faces))
+    vis = visual_mesh(p, _faces_mesh(half, faces), mesh_files, rgbaColor=rgba)
     return p.createMultiBody(0, col, vis, pos)
 
 
@@ -98,14 +109,15 @@ def _R_x_to(v: np.ndarray) -> np.ndarray:
 
 
 class DoorWorld:
-    def __init__(self, p, spec: DoorSpec) -> None:
+    def __init__(self, p, spec: DoorSpec, mesh_files: bool = False) -> None:
         self.p = p
         self.spec = spec
         s, e = spec, spec.hinge_sign
         t, w, H = s.thickness, s.width, s.height
         gap = 0.004
         # floor
-        self.floor = _box(p, [4, 4, 0.05], [0, 0, -0.05], FLOOR, faces=("+z",))
+        box = partial(_box, mesh_files=mesh_files)
+        self.floor = box(p, [4, 4, 0.05], [0, 0, -0.05], FLOOR, faces=("+z",))
         # wall with an opening of y in [y0, y1] (D frame), behind the door face x=0
         y0, y1 = sorted([0.0, e * w])
         y0, y1 = y0 - gap, y1 + gap
@@ -113,16 +125,16 @@ class DoorWorld:
         wx = -wt / 2
         span = 3.0
         self.walls = [
-            _box(p, [wt / 2, span / 2, 1.3], [wx, y0 - span / 2, 1.3], WALL),
-            _box(p, [wt / 2, span / 2, 1.3], [wx, y1 + span / 2, 1.3], WALL),
-            _box(p, [wt / 2, (y1 - y0) / 2, (2.6 - H) / 2], [wx, (y0 + y1) / 2, (2.6 + H) / 2], WALL),
+            box(p, [wt / 2, span / 2, 1.3], [wx, y0 - span / 2, 1.3], WALL),
+            box(p, [wt / 2, span / 2, 1.3], [wx, y1 + span / 2, 1.3], WALL),
+            box(p, [wt / 2, (y1 - y0) / 2, (2.6 - H) / 2], [wx, (y0 + y1) / 2, (2.6 + H) / 2], WALL),
         ]
         # casing: protrudes 1.5 cm from the wall around the opening
         fw, fd = s.frame_width, 0.015
         self.walls += [
-            _box(p, [fd / 2, fw / 2, H / 2], [fd / 2, y0 - fw / 2, H / 2], FRAME, ("+x", "+y")),
-            _box(p, [fd / 2, fw / 2, H / 2], [fd / 2, y1 + fw / 2, H / 2], FRAME, ("+x", "-y")),
-            _box(p, [fd / 2, (y1 - y0) / 2 + fw, fw / 2], [fd / 2, (y0 + y1) / 2, H + fw / 2], FRAME,
+            box(p, [fd / 2, fw / 2, H / 2], [fd / 2, y0 - fw / 2, H / 2], FRAME, ("+x", "+y")),
+            box(p, [fd / 2, fw / 2, H / 2], [fd / 2, y1 + fw / 2, H / 2], FRAME, ("+x", "-y")),
+            box(p, [fd / 2, (y1 - y0) / 2 + fw, fw / 2], [fd / 2, (y0 + y1) / 2, H + fw / 2], FRAME,
                  ("+x", "-z")),
         ]
         # door multibody
@@ -132,8 +144,8 @@ class DoorWorld:
         panel_pos = [-t / 2 - hinge_x, e * w / 2, 0.005 + panel_half[2]]
         panel_col = p.createCollisionShape(p.GEOM_BOX, halfExtents=panel_half, collisionFramePosition=panel_pos)
         # the back face is hidden from the robot side; edges show once the door swings
-        panel_vis = p.createVisualShape(p.GEOM_MESH, rgbaColor=WOOD, **_faces_mesh(
-            panel_half, ("+x", "+y", "-y", "+z", "-z"), offset=panel_pos))
+        panel_vis = visual_mesh(p, _faces_mesh(panel_half, ("+x", "+y", "-y", "+z", "-z"), offset=panel_pos),
+                                mesh_files, rgbaColor=WOOD)
         axis_D = spec.handle_axis_point_D()
         handle_rel = [axis_D[0] - hinge_x, axis_D[1], axis_D[2]]
         h = s.handle

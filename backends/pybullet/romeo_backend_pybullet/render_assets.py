@@ -77,6 +77,38 @@ def _decimate_to_obj(src: Path, dst: Path) -> None:
     tmp.replace(dst)
 
 
+def mesh_obj(vertices, indices, normals=None, uvs=None) -> Path:
+    """An OBJ file holding an inline mesh (cached by content), for renderers that load meshes from files only.
+
+    PyBullet's EGL plugin cannot convert a visual shape given as vertex arrays (it
+    reports "issue extracting mesh" and the process crashes at the body's creation),
+    so on that path every inline mesh goes through a file.
+    """
+    v = np.asarray(vertices, float).reshape(-1, 3).tolist()
+    f = (np.asarray(indices, int).reshape(-1, 3) + 1).tolist()
+    lines = [f"v {a!r} {b!r} {c!r}" for a, b, c in v]
+    if uvs is not None:
+        lines += [f"vt {a!r} {b!r}" for a, b in np.asarray(uvs, float).reshape(-1, 2).tolist()]
+    if normals is not None:
+        lines += [f"vn {a!r} {b!r} {c!r}" for a, b, c in np.asarray(normals, float).reshape(-1, 3).tolist()]
+    if uvs is not None and normals is not None:
+        lines += ["f " + " ".join(f"{i}/{i}/{i}" for i in t) for t in f]
+    elif normals is not None:
+        lines += ["f " + " ".join(f"{i}//{i}" for i in t) for t in f]
+    elif uvs is not None:
+        lines += ["f " + " ".join(f"{i}/{i}" for i in t) for t in f]
+    else:
+        lines += ["f " + " ".join(str(i) for i in t) for t in f]
+    text = "\n".join(lines) + "\n"
+    dst = cache_root() / "meshes" / (hashlib.sha256(text.encode()).hexdigest()[:20] + ".obj")
+    if not dst.is_file():
+        dst.parent.mkdir(parents=True, exist_ok=True)
+        tmp = dst.with_suffix(f".{os.getpid()}.tmp")
+        tmp.write_text(text)
+        tmp.replace(dst)
+    return dst
+
+
 def render_urdf(urdf_path: Path, package_dir: Path, progress: bool = True) -> Path:
     """Path of a derived URDF with light visual meshes (built on first use, then cached)."""
     text = urdf_path.read_bytes()

@@ -1,0 +1,119 @@
+"""The PyBullet backend's render paths: the EGL plugin against TinyRenderer, on the same scene."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from romeo_sdk import open_robot
+from romeo_sdk.errors import BackendUnavailableError, CommandError
+from romeo_sdk.evaluation.handle_error import ground_truth_error
+from romeo_sdk.world.door_spec import DoorSpec
+from tests.conftest import mesh_handle_dirs
+from tests.test_perception_sim import _head_camera_view, _track
+
+
+def _look_frame(renderer: str, spec: DoorSpec, resolution: str):
+    """One noiseless frame from the door app's look posture."""
+    from apps.door_opening.config import DoorAppConfig
+
+    look = DoorAppConfig.for_robot("romeo").postures
+    try:
+        robot = open_robot(f"pybullet?renderer={renderer}&noise=0", world=spec, seed=0)
+    except BackendUnavailableError as e:  # pragma: no cover - a machine without an EGL driver
+        pytest.skip(str(e))
+    with robot as r:
+        arm = r.profile.arm_on(spec.robot.shoulder)
+        r.head.set_targets({j: look[arm.name]["look_door"][j] for j in r.head.joint_names}, speed=0.5)
+        r.clock.sleep(1.5)
+        r.camera.set_resolution(resolution)
+        return r.camera.read()
+
+
+@pytest.mark.xdist_group("egl")
+@pytest.mark.parametrize("resolution", ["qvga", "vga"])
+def test_egl_sees_the_depth_tinyrenderer_sees_and_repeats_itself(resolution):
+    spec = DoorSpec.random(1)
+    tiny = _look_frame("tiny", spec, resolution)
+    egl = _look_frame("egl", spec, resolution)
+    again = _look_frame("egl", spec, resolution)
+    assert np.array_equal(egl.rgb, again.rgb) and np.array_equal(egl.depth, again.depth, equal_nan=True)
+    assert egl.rgb.shape == tiny.rgb.shape and egl.depth.shape == tiny.depth.shape
+    both = np.isfinite(tiny.depth) & np.isfinite(egl.depth)
+    assert both.mean() > 0.5  # the door fills the view
+    assert (np.isfinite(tiny.depth) != np.isfinite(egl.depth)).mean() < 0.002
+    dz = np.abs(egl.depth - tiny.depth)[both]
+    # half a pixel of misalignment would put the median at millimetres on this slanted door
+    assert np.median(dz) < 1e-4 and np.percentile(dz, 99) < 1e-3, (np.median(dz), np.percentile(dz, 99))
+    # colours: the same scene, under the EGL plugin's own (brighter) light
+    drgb = egl.rgb.astype(float).mean((0, 1)) - tiny.rgb.astype(float).mean((0, 1))
+    assert np.all(np.abs(drgb) < 40), drgb
+
+
+@pytest.mark.xdist_group("egl")
+def test_the_localizer_finds_procedural_and_mesh_handles_on_the_egl_path():
+    specs = [DoorSpec.random(1)]
+    for d in mesh_handle_dirs()[:1]:
+        mesh = DoorSpec.random(2)
+        mesh.handle.kind, mesh.handle.mesh_dir = "mesh", str(d)
+        specs.append(mesh)
+    for spec in specs:
+        try:
+            seq, T_true = _head_camera_view(spec, 1, frames=3, backend="pybullet?renderer=egl")
+        except BackendUnavailableError as e:  # pragma: no cover
+            pytest.skip(str(e))
+        _, last = _track(seq)
+        assert last.ok, last.summary()
+        err = ground_truth_error(last, T_true)
+        # the tolerances of the TinyRenderer tests of the same views (test_perception_sim)
+        assert err["position_mm"] < 10.0 and err["axis_deg"] < 4.0 and err["normal_deg"] < 1.0, err
+
+
+def test_an_unknown_renderer_is_refused_with_the_choices():
+    with pytest.raises(CommandError, match="renderer 'opengl' unknown; choose one of tiny, egl"):
+        open_robot("pybullet?renderer=opengl")
+
+
+def _noise_as_first_written(depth, k, noise, rng):
+    """The depth noise model in its first, plain form: the fast one must give its frames to the bit."""
+    d = depth.astype(np.float32, copy=True)
+    with np.errstate(invalid="ignore"):
+        d[(d < k.min_range) | (d > k.max_range)] = np.nan
+    z = np.nan_to_num(d, nan=0.0)
+    sigma = noise["k"] * z * z
+    d = d + (rng.standard_normal(d.shape).astype(np.float32) * sigma.astype(np.float32))
+    pad = np.pad(np.nan_to_num(depth, nan=10.0), 1, mode="edge")
+    c = pad[1:-1, 1:-1]
+    diff = np.maximum.reduce([np.abs(c - pad[:-2, 1:-1]), np.abs(c - pad[2:, 1:-1]),
+                              np.abs(c - pad[1:-1, :-2]), np.abs(c - pad[1:-1, 2:])])
+    d[(diff > noise["edge_jump"]) & (rng.random(d.shape) < noise["edge_dropout"])] = np.nan
+    d = (np.round(d / noise["quantum"]) * noise["quantum"]).astype(np.float32)
+    with np.errstate(invalid="ignore"):
+        d[(d < k.min_range) | (d > k.max_range)] = np.nan
+    return d
+
+
+def test_the_depth_noise_model_keeps_its_frames_and_its_statistics():
+    from romeo_backend_pybullet.camera import apply_noise
+
+    from romeo_sdk.parts.camera import intrinsics_for
+    from romeo_sdk.profiles import load_profile
+
+    spec = next(iter(load_profile("romeo").cameras.values()))
+    k = intrinsics_for(spec, "qvga")
+    depth = np.full((k.height, k.width), 1.5, np.float32)
+    depth[:, : k.width // 2] = 1.0  # one depth edge down the middle
+    depth[-20:, -20:] = np.nan  # a hole: what hits nothing
+    depth[0, :10] = 0.01  # nearer than the sensor sees
+    fast = apply_noise(depth, k, spec.noise, np.random.default_rng(3))
+    assert np.array_equal(fast, _noise_as_first_written(depth, k, spec.noise, np.random.default_rng(3)),
+                          equal_nan=True)
+    assert np.all(np.isnan(fast[0, :10]))
+    flat = fast[5:-25, k.width // 2 + 5:-25]
+    flat = flat[np.isfinite(flat)]
+    assert np.std(flat) == pytest.approx(spec.noise["k"] * 1.5**2, rel=0.25)  # sigma = k z^2
+    assert np.allclose(flat / spec.noise["quantum"], np.round(flat / spec.noise["quantum"]), atol=1e-3)
+    assert np.isnan(fast[-20:, -20:]).all()
+    edge = np.isnan(fast[2:-2, k.width // 2 - 1: k.width // 2 + 1]).mean()
+    assert edge == pytest.approx(spec.noise["edge_dropout"], abs=0.1)  # dropouts sit at the edge...
+    assert np.isnan(fast[2:-2, 5: k.width // 2 - 5]).mean() == 0.0  # ...not over the surface

@@ -12,6 +12,7 @@ from collections.abc import Mapping
 from typing import Any
 
 from romeo_sdk.app_plugins import AppPlugin, CommandGroups, EpisodeRunner
+from romeo_sdk.evaluation.executor import add_executor_arguments
 
 
 class DoorOpeningPlugin(AppPlugin):
@@ -38,7 +39,9 @@ class DoorOpeningPlugin(AppPlugin):
                                                  "(JSON + PNG)")
         de.add_argument("--doors", type=int, default=20)
         de.add_argument("--seed", type=int, default=0)
-        de.add_argument("--workers", type=int, default=2, help="parallel processes")
+        de.add_argument("--workers", type=int, default=2,
+                        help="parallel processes (with --executor ray and no --address: the local cluster's CPUs)")
+        add_executor_arguments(de)
         de.add_argument("--mode", choices=["ours", "seed", "both"], default="ours",
                         help="the app, the 2017 recipe, or both on the same doors")
         de.add_argument("--close", action="store_true", help="also close each door and judge that")

@@ -6,6 +6,7 @@ import argparse
 import sys
 
 from romeo_sdk.errors import RomeoError
+from romeo_sdk.evaluation.executor import add_executor_arguments
 
 
 def cmd_backends(args: argparse.Namespace) -> int:
@@ -109,6 +110,8 @@ def build_parser() -> argparse.ArgumentParser:
     pe.add_argument("--handles", help="folder of mesh-handle folders (default: ../shared/handles or $ROMEO_HANDLES)")
     pe.add_argument("--only", choices=["plain", "hand", "no_handle"],
                     help="sample one kind of view only (default: 70%% plain, 20%% hand, 10%% no handle)")
+    pe.add_argument("--workers", type=int, default=1, help="parallel processes (each view is independent)")
+    add_executor_arguments(pe)
     pe.add_argument("--json", default="out/eval_perception.json", help="write the figures here")
     pe.add_argument("--png", help="report image (default: next to the JSON)")
     pe.set_defaults(fn=cmd_eval_perception)

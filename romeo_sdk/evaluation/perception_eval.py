@@ -225,47 +225,66 @@ def _pose_hand(robot, gt, info: dict) -> None:
 
 
 # ------------------------------------------------------------------ running
-def run_views(views: list[View], methods: list[str], noise: bool, frames: int, progress=None) -> list[dict]:
-    locs = {m: make_localizer(m) for m in methods}
+_LOCALIZERS: dict[tuple[str, ...], dict] = {}
+
+
+def _localizers(methods: tuple[str, ...], frame) -> dict:
+    """This process's localizers, made and warmed on its first view (first calls pay for imports and
+    caches, not the method); each is reset before every view."""
+    if methods not in _LOCALIZERS:
+        locs = {m: make_localizer(m) for m in methods}
+        for loc in locs.values():
+            loc.localize(frame)
+        _LOCALIZERS[methods] = locs
+    return _LOCALIZERS[methods]
+
+
+def view_row(job: tuple) -> dict:
+    """One view rendered and given to every method: ``job`` is (view, methods, noise, frames)."""
+    view, methods, noise, frames = job
+    seq, lead, T_true, info = render_view(view, noise, frames)
+    locs = _localizers(tuple(methods), seq[0])
+    row = {"index": view.index, "seed": view.seed, "kind": info["judged"], "sampled_kind": view.kind,
+           "handle": view.spec.handle.kind, "hinge_side": view.spec.hinge_side,
+           "standoff_m": view.spec.handle.standoff, "distance_m": info["distance_m"],
+           "view_angle_deg": info["view_angle_deg"], "hand_mode": view.hand_mode if view.kind == "hand" else "",
+           "hand_distance_m": info.get("hand_distance"), "door": view.spec.to_dict(), "methods": {}}
+    for name, loc in locs.items():
+        if name == "seed":
+            # the 2017 flag was set per door in its launch file, and an operator clicked
+            # on the handle to start the blob tracker: both emulated from the scene
+            loc.config.handle_on_right = view.spec.hinge_side == "left"
+            loc.reset(click=_click(seq[0].intrinsics, T_true) if row["kind"] in ("plain", "hand") else None)
+        else:
+            loc.reset()
+        ests = [loc.localize(f) for f in seq]
+        first, last = ests[0 if lead == 0 else lead], ests[-1]
+        res = {"status": last.status.value, "track": last.track.value, "reason": last.reason,
+               "first_status": first.status.value, "confidence": last.confidence,
+               "first_ms": 1000 * ests[0].elapsed_s,
+               "track_ms": [1000 * e.elapsed_s for e in ests[1:]],
+               "T_camera_handle": last.T_camera_handle.tolist() if last.ok else None}
+        if last.ok:
+            res.update(ground_truth_error(last, T_true))
+        if first.ok and lead == 0:
+            res["first_position_mm"] = ground_truth_error(first, T_true)["position_mm"]
+        row["methods"][name] = res
+    row["T_camera_handle_true"] = T_true.tolist()
+    row["_frame"] = seq[-1]
+    return row
+
+
+def run_views(views: list[View], methods: list[str], noise: bool, frames: int, progress=None,
+              workers: int = 1, executor: str = "local", address: str | None = None) -> list[dict]:
+    """Every view's row, in view order, whichever executor ran them (views are seeded: the same rows)."""
+    from romeo_sdk.evaluation.executor import run_jobs
+
     out = []
-    warm = False
-    for view in views:
-        seq, lead, T_true, info = render_view(view, noise, frames)
-        if not warm:  # first calls pay for imports and caches, not the method
-            for loc in locs.values():
-                loc.localize(seq[0])
-            warm = True
-        row = {"index": view.index, "seed": view.seed, "kind": info["judged"], "sampled_kind": view.kind,
-               "handle": view.spec.handle.kind, "hinge_side": view.spec.hinge_side,
-               "standoff_m": view.spec.handle.standoff, "distance_m": info["distance_m"],
-               "view_angle_deg": info["view_angle_deg"], "hand_mode": view.hand_mode if view.kind == "hand" else "",
-               "hand_distance_m": info.get("hand_distance"), "door": view.spec.to_dict(), "methods": {}}
-        for name, loc in locs.items():
-            if name == "seed":
-                # the 2017 flag was set per door in its launch file, and an operator clicked
-                # on the handle to start the blob tracker: both emulated from the scene
-                loc.config.handle_on_right = view.spec.hinge_side == "left"
-                loc.reset(click=_click(seq[0].intrinsics, T_true) if row["kind"] in ("plain", "hand") else None)
-            else:
-                loc.reset()
-            ests = [loc.localize(f) for f in seq]
-            first, last = ests[0 if lead == 0 else lead], ests[-1]
-            res = {"status": last.status.value, "track": last.track.value, "reason": last.reason,
-                   "first_status": first.status.value, "confidence": last.confidence,
-                   "first_ms": 1000 * ests[0].elapsed_s,
-                   "track_ms": [1000 * e.elapsed_s for e in ests[1:]],
-                   "T_camera_handle": last.T_camera_handle.tolist() if last.ok else None}
-            if last.ok:
-                res.update(ground_truth_error(last, T_true))
-            if first.ok and lead == 0:
-                res["first_position_mm"] = ground_truth_error(first, T_true)["position_mm"]
-            row["methods"][name] = res
-        row["T_camera_handle_true"] = T_true.tolist()
-        row["_frame"] = seq[-1]
+    for row in run_jobs(view_row, [(v, list(methods), noise, frames) for v in views], workers, executor, address):
         out.append(row)
         if progress is not None:
             progress(row)
-    return out
+    return sorted(out, key=lambda r: r["index"])
 
 
 def _click(k, T_cam_handle: np.ndarray, along: float = 0.04) -> tuple[float, float]:
@@ -408,7 +427,9 @@ def run_perception_eval(args) -> int:
     mesh_dirs = handle_dirs(args.handles) if args.handles else default_handle_dirs()
     views = [sample_view(args.seed, i, mesh_dirs, args.only) for i in range(args.views)]
     with tqdm(total=len(views), desc="perception views", unit="view", file=sys.stderr) as bar:
-        rows = run_views(views, methods, args.noise == "sr300", args.frames, progress=lambda r: bar.update(1))
+        rows = run_views(views, methods, args.noise == "sr300", args.frames, progress=lambda r: bar.update(1),
+                         workers=getattr(args, "workers", 1), executor=getattr(args, "executor", "local"),
+                         address=getattr(args, "address", None))
     summaries = {m: {**summarize(rows, m), "by_view": breakdown(rows, m)} for m in methods}
     print(table(summaries))
     out = Path(args.json)

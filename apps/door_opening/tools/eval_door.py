@@ -219,7 +219,8 @@ def run(args) -> int:
     rows: list[dict] = list(done.values())
     todo = [j for j in jobs if (j[2], j[1]) not in done]
     with tqdm(total=len(jobs), initial=len(rows), desc="door episodes", unit="door", file=sys.stderr) as bar:
-        for r in _episodes(todo, args.workers):
+        for r in _episodes(todo, args.workers, executor=getattr(args, "executor", "local"),
+                           address=getattr(args, "address", None)):
             journal.add(r)
             rows.append(r)
             bar.set_postfix(ok=sum(x["success"] for x in rows))
@@ -265,8 +266,8 @@ def run(args) -> int:
 EPISODES_PER_WORKER = 25
 
 
-def _episodes(jobs: list, workers: int, run=None):
-    """The episodes' rows as they finish: in this process, or in ``workers`` spawned ones.
+def _episodes(jobs: list, workers: int, run=None, executor: str = "local", address: str | None = None):
+    """The episodes' rows as they finish: in this process, ``workers`` spawned ones, or on Ray.
 
     A process that has run many episodes holds on to memory (one measured
     ~12 MB more per door, 1.3 GB after 97): each worker is replaced after
@@ -274,14 +275,9 @@ def _episodes(jobs: list, workers: int, run=None):
     Episodes are seeded and independent, so which process ran one changes
     nothing in its row. ``run``: what each job runs (the episode).
     """
-    run = run or _episode
-    if workers == 1 or len(jobs) <= 1:
-        yield from map(run, jobs)
-        return
-    import multiprocessing as mp
+    from romeo_sdk.evaluation.executor import run_jobs
 
-    with mp.get_context("spawn").Pool(workers, maxtasksperchild=EPISODES_PER_WORKER) as pool:
-        yield from pool.imap_unordered(run, jobs)
+    yield from run_jobs(run or _episode, jobs, workers, executor, address, tasks_per_worker=EPISODES_PER_WORKER)
 
 
 class Journal:

@@ -24,6 +24,8 @@ class ModelSpec:
     base_link: str
     floor_frame: str
     sim_no_collision: tuple[str, ...] = ()
+    # joints a fixed-base simulation holds rigid at 0 (the legs): their motors were 40% of a physics step
+    sim_frozen: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -305,7 +307,7 @@ def parse_profile(data: dict[str, Any], source: str = "<dict>") -> RobotProfile:
         profile = RobotProfile(
             name=_req(data, "name", source),
             model=ModelSpec(m["distribution"], m["urdf"], m["base_link"], m["floor_frame"],
-                            tuple(m.get("sim_no_collision", ()))),
+                            tuple(m.get("sim_no_collision", ())), tuple(m.get("sim_frozen", ()))),
             control=ControlSpec(float(c["tick"]), float(c["watchdog_timeout"]),
                                 float(c["position_margin"]), float(c["velocity_scale"])),
             arms=arms, grippers=grippers, heads=heads, cameras=cameras,

@@ -51,7 +51,7 @@ from romeo_backend_pybullet.door_world import DoorWorld, visual_mesh
 from romeo_backend_pybullet.ground_truth import PyBulletGroundTruth
 from romeo_backend_pybullet.render_assets import cache_root, render_urdf
 from romeo_backend_pybullet.sim_clock import SimClock
-from romeo_sdk.errors import BackendUnavailableError, CommandError, DoorSpecError
+from romeo_sdk.errors import BackendUnavailableError, CommandError, DoorSpecError, ProfileError
 from romeo_sdk.geometry import T_to_pose, inv_T, make_T, pose_to_T, rot_z
 from romeo_sdk.hardware import Backend, BackendOptions, BackendURI, Hardware
 from romeo_sdk.interfaces.camera import CameraIntrinsics, RGBDFrame
@@ -68,6 +68,7 @@ SERVO_LEAD = 0.005  # rad a velocity-driven servo target may run ahead of its jo
 MIN_MOTOR_FORCE = 2.0  # N m, for joints whose URDF effort is 0 (fingers)
 FINGER_GAIN = 1.0  # position gain of the finger servos (see the module docstring)
 INERTIA_RADIUS = 0.02  # m, smallest radius of gyration a robot link is simulated with
+ROBOT_GROUP, WORLD_GROUP = 2, 1  # collision filter groups (PyBullet's bodies start in group 1)
 RENDER_NEAR_FAR = 0.05  # the render near plane; the sensor's min range clips later
 DEFAULT_LIGHT = {"direction": (1.0, -0.6, 2.0), "ambient": 0.6, "diffuse": 0.35, "specular": 0.05}
 
@@ -181,7 +182,13 @@ class PyBulletHardware(Hardware):
 
     def _load_robot(self) -> None:
         p = self.p
-        urdf = self._urdf = render_urdf(self.model.urdf_path, self.model.package_dir)
+        frozen = self.profile.model.sim_frozen
+        bad = {n: v for n, v in self.profile.postures.get("rest", {}).items() if n in frozen and v != 0.0}
+        if bad:
+            raise ProfileError(f"{self.profile.name}: the rest posture moves joints the simulation holds "
+                               f"rigid at 0 ({bad}); drop them from model.sim_frozen or from the posture")
+        urdf = self._urdf = render_urdf(self.model.urdf_path, self.model.package_dir, frozen=frozen)
+        self.frozen = set(frozen)
         self._collision_copy = None
         self.robot = p.loadURDF(str(urdf), [0, 0, 0], useFixedBase=True,
                                 flags=p.URDF_ENABLE_CACHED_GRAPHICS_SHAPES)
@@ -239,6 +246,11 @@ class PyBulletHardware(Hardware):
         for n in self.q_target:
             if self.model.joints[n].velocity <= 0:
                 p.changeDynamics(self.robot, self.joint_index[n], maxJointVelocity=10.0)
+        # the robot's links never collide with each other here (no URDF_USE_SELF_COLLISION), but the
+        # broadphase still paired them, sorted the pairs every step and threw them away: a group of
+        # their own that meets only the world's (group 1) skips that, an eighth of a physics step
+        for ln in range(-1, p.getNumJoints(self.robot)):
+            p.setCollisionFilterGroupMask(self.robot, ln, ROBOT_GROUP, WORLD_GROUP)
         for root in self.profile.model.sim_no_collision:
             for ln in self._links_below(root):
                 p.setCollisionFilterGroupMask(self.robot, ln, 0, 0)
@@ -377,10 +389,15 @@ class PyBulletHardware(Hardware):
         q = np.array([s[0] + self.bias.get(n, 0.0) for s, n in zip(st, names, strict=True)])
         return JointState(tuple(names), q, np.array([s[1] for s in st]), self.clock.now())
 
+    def _check_movable(self, name: str) -> None:
+        if name in self.frozen:
+            raise CommandError(f"joint '{name}' is held rigid in this simulation (the profile's model.sim_frozen)")
+
     def command_velocities(self, names: Sequence[str], velocities: np.ndarray) -> None:
         for n, v in zip(names, velocities, strict=True):
             if n not in self.joint_index:
                 raise CommandError(f"unknown joint '{n}'")
+            self._check_movable(n)
             if float(v) == 0.0 and self.v_cmd.get(n, 0.0) != 0.0:
                 # hold where the joint is now, so stopping takes effect at once
                 q = self.p.getJointState(self.robot, self.joint_index[n])[0]
@@ -396,6 +413,7 @@ class PyBulletHardware(Hardware):
     def command_positions(self, names: Sequence[str], targets: np.ndarray, speeds: np.ndarray) -> None:
         p = self.p
         for n, q, s in zip(names, targets, speeds, strict=True):
+            self._check_movable(n)
             q = float(q) - self.bias.get(n, 0.0)  # the joint servo works on the (biased) encoder
             self.v_cmd.pop(n, None)
             self.q_target[n] = float(q)

@@ -109,10 +109,11 @@ def mesh_obj(vertices, indices, normals=None, uvs=None) -> Path:
     return dst
 
 
-def render_urdf(urdf_path: Path, package_dir: Path, progress: bool = True) -> Path:
-    """Path of a derived URDF with light visual meshes (built on first use, then cached)."""
+def render_urdf(urdf_path: Path, package_dir: Path, progress: bool = True, frozen: tuple[str, ...] = ()) -> Path:
+    """Path of a derived URDF with light visual meshes, and the ``frozen`` joints made fixed (at 0)
+    (built on first use, then cached)."""
     text = urdf_path.read_bytes()
-    key = hashlib.sha256(text + CACHE_VERSION.encode()).hexdigest()[:16]
+    key = hashlib.sha256(text + CACHE_VERSION.encode() + ",".join(sorted(frozen)).encode()).hexdigest()[:16]
     out_dir = cache_root() / f"render-{urdf_path.stem}-{key}"
     out_urdf = out_dir / urdf_path.name
     if out_urdf.is_file():
@@ -132,6 +133,11 @@ def render_urdf(urdf_path: Path, package_dir: Path, progress: bool = True) -> Pa
         light[uri] = dst
     if progress:
         print(file=sys.stderr)
+    joints = {j.get("name"): j for j in root.iter("joint")}
+    for name in frozen:
+        if name not in joints:
+            raise ValueError(f"{urdf_path.name} has no joint {name!r} to hold rigid")
+        joints[name].set("type", "fixed")
     for tag in ("visual", "collision"):
         for el in root.iter(tag):
             for m in el.iter("mesh"):

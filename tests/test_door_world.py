@@ -212,3 +212,20 @@ def test_grasp_only_when_the_closed_hand_encloses_the_grip(arm):
         hand.open()
         clock.sleep(0.5)
         assert not hand.is_holding() and not gt.grasped()
+
+
+def test_the_joints_the_profile_freezes_stand_rigid_and_refuse_commands():
+    from romeo_sdk.errors import CommandError
+
+    with open_robot("pybullet", world=DoorSpec.random(0), seed=0) as r:
+        frozen = list(r.profile.model.sim_frozen)
+        assert frozen and not set(frozen) & set(r.profile.controlled_joints())
+        hw = r.hardware
+        with pytest.raises(CommandError, match="held rigid in this simulation"):
+            hw.command_velocities([frozen[0]], np.array([0.3]))
+        with pytest.raises(CommandError, match="held rigid in this simulation"):
+            hw.command_positions([frozen[0]], np.array([0.3]), np.array([1.0]))
+        r.right_arm.command_velocities(np.full(len(r.right_arm.joint_names), 0.2))
+        r.clock.sleep(0.3)
+        st = hw.read_joints(frozen)
+        assert np.all(st.position == 0.0) and np.all(st.velocity == 0.0)  # nothing the arm does moves them

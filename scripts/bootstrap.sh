@@ -83,7 +83,8 @@ fi
 if [ "$install" = 1 ]; then
   say "installing romeo_sdk and its backends into $VENV (first run takes about a minute)"
   "$VENV/bin/python" -m pip install -q --upgrade pip >/dev/null
-  "$VENV/bin/python" -m pip install -q --progress-bar off \
+  # (PYTHONWARNINGS: setuptools' build backends warn about every editable install, a screenful each)
+  PYTHONWARNINGS=ignore "$VENV/bin/python" -m pip install -q --progress-bar off \
     -e "$ROOT[test,cluster]" \
     -e "$ROOT/backends/pybullet" \
     -e "$ROOT/backends/replay" \

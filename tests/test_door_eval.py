@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import re
 from types import SimpleNamespace
 
 import pytest
@@ -133,6 +134,23 @@ def test_settings_reach_every_episode_and_a_typo_is_refused_before_any_runs(tmp_
     assert [j[5] for j in jobs] == [{"pull.speed": 0.2}] * 5
     assert json.loads((tmp_path / "eval.json").read_text())["overrides"] == {"pull.speed": 0.2}
     assert "--set pull.speed=0.2" in capsys.readouterr().out  # how to replay a failing door with it
+
+
+def test_the_backend_option_reaches_every_episode_and_a_backend_without_ground_truth_is_refused(
+        tmp_path, monkeypatch):
+    monkeypatch.setenv("ROMEO_HANDLES", str(tmp_path / "none"))
+    calls: list[int] = []
+    _cheap_episodes(monkeypatch, calls)
+    for bad, why in (("replay:run.mcap", "judges doors from the simulator's ground truth"),
+                     ("pybullet?renderer=vulkan", "renderer 'vulkan' unknown")):
+        with pytest.raises(door_eval.RomeoError, match=re.escape(why)):
+            door_eval.run(_args(tmp_path, backend=bad))
+    assert calls == []
+    jobs: list = []
+    _cheap_episodes(monkeypatch, calls, jobs=jobs)
+    assert door_eval.run(_args(tmp_path, doors=2, backend="pybullet?noise=0")) == 0
+    assert [j[6] for j in jobs] == ["pybullet?noise=0"] * 2
+    assert json.loads((tmp_path / "eval.json").read_text())["backend"] == "pybullet?noise=0"
 
 
 def test_an_episode_runs_the_app_with_the_settings_it_was_given(monkeypatch):

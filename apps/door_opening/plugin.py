@@ -47,6 +47,8 @@ class DoorOpeningPlugin(AppPlugin):
         de.add_argument("--close", action="store_true", help="also close each door and judge that")
         de.add_argument("--handles", help="folder of mesh-handle folders (default: ../shared/handles or "
                                           "$ROMEO_HANDLES)")
+        de.add_argument("--backend", default="pybullet",
+                        help="the simulator URI every episode runs on (e.g. pybullet?renderer=egl)")
         de.add_argument("--json", default="out/eval_door.json")
         de.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
                         help="a door-app setting for every episode, as for romeo door (repeatable; "

@@ -92,7 +92,7 @@ def _click(robot) -> tuple[float, float]:
 
 
 def run_episode(seed: int, index: int, mode: str = "ours", close: bool = False,
-                mesh_dirs: tuple[str, ...] = (), overrides: dict | None = None) -> dict:
+                mesh_dirs: tuple[str, ...] = (), overrides: dict | None = None, backend: str = "pybullet") -> dict:
     from romeo_sdk.registry import open_robot
 
     try:
@@ -100,7 +100,7 @@ def run_episode(seed: int, index: int, mode: str = "ours", close: bool = False,
     except DoorSpecError as e:  # no stance clear of this door's swing: a failed setup, not a lost batch
         return _setup_failed(seed, index, mode, close, mesh_dirs, e)
     row: dict = {"index": index, "door_seed": spec.seed, "mode": mode, "door": spec.to_dict()}
-    with open_robot("pybullet", world=spec, seed=int(spec.seed or 0)) as robot:
+    with open_robot(backend, world=spec, seed=int(spec.seed or 0)) as robot:
         monitor = _Monitor(robot)
         robot.clock.on_tick.append(monitor)
         judged: dict = {}
@@ -186,7 +186,29 @@ def _journal_header(args, mesh_dirs: tuple[str, ...], overrides: dict) -> dict:
     header = {"seed": args.seed, "close": args.close, "mesh_handles": list(mesh_dirs)}
     if overrides:  # (a journal without them is the defaults' evaluation)
         header["overrides"] = overrides
+    if _backend(args) != "pybullet":  # (likewise the default simulator's)
+        header["backend"] = _backend(args)
     return header
+
+
+def _backend(args) -> str:
+    """The simulator URI every episode runs on: a pybullet one, whose ground truth judges the doors."""
+    uri = getattr(args, "backend", None) or "pybullet"
+    if uri.partition("?")[0] != "pybullet":
+        raise RomeoError(f"--backend {uri!r}: the door evaluation judges doors from the simulator's ground "
+                         "truth, so it runs on pybullet (with options, e.g. pybullet?renderer=egl)")
+    return uri
+
+
+def _check_backend(uri: str) -> str:
+    """Open the backend once before any episode: a bad option, or a renderer this machine cannot load,
+    is said at once, not by every worker."""
+    if uri != "pybullet":
+        from romeo_sdk.registry import open_robot
+
+        with open_robot(uri, seed=0):
+            pass
+    return uri
 
 
 def _overrides(args) -> dict:
@@ -206,14 +228,15 @@ def run(args) -> int:
 
     from romeo_sdk.world.handles import default_handle_dirs, handle_dirs
 
-    if args.doors < 1:
-        raise RomeoError("--doors must be at least 1")
-    if args.workers < 1:
-        raise RomeoError("--workers must be at least 1")
+    for name in ("doors", "workers"):
+        if getattr(args, name) < 1:
+            raise RomeoError(f"--{name} must be at least 1")
     mesh_dirs = tuple(str(d) for d in (handle_dirs(args.handles) if args.handles else default_handle_dirs()))
     overrides = _overrides(args)
     modes = ["ours", "seed"] if args.mode == "both" else [args.mode]
-    jobs = [(args.seed, i, m, args.close, mesh_dirs, overrides) for m in modes for i in range(args.doors)]
+    backend = _check_backend(_backend(args))
+    jobs = [(args.seed, i, m, args.close, mesh_dirs, overrides, backend)
+            for m in modes for i in range(args.doors)]
     journal = Journal(Path(args.json), _journal_header(args, mesh_dirs, overrides))
     done = journal.resume(jobs) if getattr(args, "resume", False) else journal.start()
     rows: list[dict] = list(done.values())
@@ -227,7 +250,7 @@ def run(args) -> int:
             bar.update(1)
     rows.sort(key=lambda r: (r["mode"], r["index"]))
     out: dict = {"doors": args.doors, "seed": args.seed, "close": args.close, "mesh_handles": list(mesh_dirs),
-                 "overrides": overrides}
+                 "overrides": overrides, "backend": backend}
     for m in modes:
         sel = [r for r in rows if r["mode"] == m]
         fig = _figures(sel, args.close)

@@ -181,13 +181,13 @@ def _episode(job):
     return run_episode(*job)
 
 
-def _journal_header(args, mesh_dirs: tuple[str, ...], overrides: dict) -> dict:
+def _journal_header(args, mesh_dirs: tuple[str, ...], overrides: dict, backend: str) -> dict:
     """What makes two evaluations the same one (a resume refuses another's journal)."""
     header = {"seed": args.seed, "close": args.close, "mesh_handles": list(mesh_dirs)}
     if overrides:  # (a journal without them is the defaults' evaluation)
         header["overrides"] = overrides
-    if _backend(args) != "pybullet":  # (likewise the default simulator's)
-        header["backend"] = _backend(args)
+    if backend != "pybullet":  # (likewise the default simulator's)
+        header["backend"] = backend
     return header
 
 
@@ -237,7 +237,7 @@ def run(args) -> int:
     backend = _check_backend(_backend(args))
     jobs = [(args.seed, i, m, args.close, mesh_dirs, overrides, backend)
             for m in modes for i in range(args.doors)]
-    journal = Journal(Path(args.json), _journal_header(args, mesh_dirs, overrides))
+    journal = Journal(Path(args.json), _journal_header(args, mesh_dirs, overrides, backend))
     done = journal.resume(jobs) if getattr(args, "resume", False) else journal.start()
     rows: list[dict] = list(done.values())
     todo = [j for j in jobs if (j[2], j[1]) not in done]

@@ -43,13 +43,15 @@ from romeo_backend_pybullet.camera import (
     PIXEL_OFFSET,
     RENDERERS,
     apply_noise,
+    load_egl,
     projection_matrix,
     view_matrix,
     zbuffer_to_depth,
 )
-from romeo_backend_pybullet.door_world import DoorWorld, visual_mesh
+from romeo_backend_pybullet.door_world import DoorWorld
 from romeo_backend_pybullet.ground_truth import PyBulletGroundTruth
-from romeo_backend_pybullet.render_assets import cache_root, render_urdf
+from romeo_backend_pybullet.markers import Markers
+from romeo_backend_pybullet.render_assets import render_urdf
 from romeo_backend_pybullet.sim_clock import SimClock
 from romeo_sdk.errors import BackendUnavailableError, CommandError, DoorSpecError, ProfileError
 from romeo_sdk.geometry import T_to_pose, inv_T, make_T, pose_to_T, rot_z
@@ -128,7 +130,11 @@ class PyBulletHardware(Hardware):
                                     deterministicOverlappingPairs=1)
         p.setGravity(0, 0, -9.81)
         if self.renderer == "egl":
-            self._load_egl(p)
+            try:
+                load_egl(p)
+            except BackendUnavailableError:
+                self.disconnect()
+                raise
         if self.gui:
             p.configureDebugVisualizer(p.COV_ENABLE_GUI, 0)
         self.rng = np.random.default_rng(self.options.seed)
@@ -143,19 +149,6 @@ class PyBulletHardware(Hardware):
                 if n not in hands:
                     rng = np.random.default_rng([self.options.seed or 0, 20260213, zlib.crc32(n.encode())])
                     self.bias[n] = float(np.radians(rng.uniform(-self.offset_deg, self.offset_deg)))
-
-    def _load_egl(self, p) -> None:
-        """PyBullet's EGL renderer plugin, loaded before any body (it only draws shapes created after it)."""
-        import importlib.util
-
-        found = importlib.util.find_spec("eglRenderer")
-        with quiet_stdout(stderr=True):
-            plugin = p.loadPlugin(found.origin, "_eglRendererPlugin") if found and found.origin else -1
-        if plugin < 0:
-            self.disconnect()
-            raise BackendUnavailableError(
-                "pybullet's EGL renderer did not load: it needs an EGL driver (Mesa's libegl1 and "
-                "libgl1-mesa-dri, which scripts/bootstrap.sh installs); or use pybullet?renderer=tiny")
 
     def disconnect(self) -> None:
         copy = getattr(self, "_collision_copy", None)
@@ -254,35 +247,11 @@ class PyBulletHardware(Hardware):
         for root in self.profile.model.sim_no_collision:
             for ln in self._links_below(root):
                 p.setCollisionFilterGroupMask(self.robot, ln, 0, 0)
-        self._add_markers()
+        self.markers = Markers(p, self.profile, mesh_files=self.renderer != "tiny")
         # hand links never collide with the handle (see the grasp rule)
         for g in self.profile.grippers.values():
             for ln in self._links_below(g.link):
                 p.setCollisionFilterPair(self.robot, self.world.door, ln, self.world.HANDLE, 0)
-
-    def _add_markers(self) -> None:
-        """The profile's fiducials as textured quads that follow their link (drawn, never touched)."""
-        from romeo_sdk.imaging import write_png
-        from romeo_sdk.perception.marker import BORDER, T_frame_marker, marker_image
-
-        p = self.p
-        self.markers = []
-        for spec in self.profile.markers.values():
-            png = cache_root() / f"marker-{spec.dictionary}-{spec.id}.png"
-            if not png.is_file():
-                write_png(png, marker_image(spec))
-            h = spec.size / 2 * (1 + 2 * BORDER)
-            # image top-left at (-h, +h): the marker frame of OpenCV's square (x right, y up, z out)
-            quad = {"vertices": [[-h, -h, 0], [h, -h, 0], [h, h, 0], [-h, h, 0]], "indices": [0, 1, 2, 0, 2, 3],
-                    "uvs": [[0, 0], [1, 0], [1, 1], [0, 1]], "normals": [[0, 0, 1]] * 4}
-            vis = visual_mesh(p, quad, self.renderer != "tiny")
-            body = p.createMultiBody(0, -1, vis, [0, 0, -10])
-            p.changeVisualShape(body, -1, textureUniqueId=p.loadTexture(str(png)), rgbaColor=[1, 1, 1, 1])
-            self.markers.append((body, spec.frame, T_frame_marker(spec)))
-
-    def _place_markers(self) -> None:
-        for body, frame, T_fm in self.markers:
-            self.p.resetBasePositionAndOrientation(body, *self._pose(self._T_world_link(frame) @ T_fm))
 
     def _links_below(self, link: str) -> list[int]:
         root = self.link_index[link]
@@ -454,7 +423,7 @@ class PyBulletHardware(Hardware):
         T_world_cam = self.T_world_base @ T_base_cam
         near, far = RENDER_NEAR_FAR, k.max_range + 0.5
         lk = dict(DEFAULT_LIGHT, **(light or {}))
-        self._place_markers()
+        self.markers.place(self._T_world_link)
         proj = projection_matrix(k, near, far, PIXEL_OFFSET[self.renderer])
         img = self.p.getCameraImage(k.width, k.height, view_matrix(T_world_cam), proj,
                                     renderer=self._renderer_flag(), flags=self.pb.ER_NO_SEGMENTATION_MASK,

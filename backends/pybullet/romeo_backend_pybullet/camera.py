@@ -1,4 +1,4 @@
-"""Rendering the head camera with PyBullet's TinyRenderer, plus an SR300-like depth noise model.
+"""Rendering the head camera with PyBullet (TinyRenderer or the EGL plugin), plus an SR300-like depth noise model.
 
 Projection. The OpenGL projection is built from the profile's intrinsics
 (fx and fy may differ), so rendered pixels obey exactly the pinhole model
@@ -20,13 +20,31 @@ from __future__ import annotations
 
 import numpy as np
 
+from romeo_sdk.errors import BackendUnavailableError
 from romeo_sdk.interfaces.camera import CameraIntrinsics
+from romeo_sdk.quiet import quiet_stdout
 
 # Where each renderer samples a pixel, in pixels from its corner (see projection_matrix).
 # Measured, not derived: with these, the two renderers' depth images of one scene agree
 # to tens of micrometres, and TinyRenderer's obeys the intrinsics (perception's tests).
 PIXEL_OFFSET = {"tiny": (0.5, 0.5), "egl": (1.0, 0.0)}
 RENDERERS = tuple(PIXEL_OFFSET)
+
+
+
+def load_egl(p) -> None:
+    """PyBullet's EGL renderer plugin into client ``p``, which must hold no body yet (the plugin draws
+    only the shapes created after it)."""
+    import importlib.util
+
+    found = importlib.util.find_spec("eglRenderer")
+    with quiet_stdout(stderr=True):
+        plugin = p.loadPlugin(found.origin, "_eglRendererPlugin") if found and found.origin else -1
+    if plugin < 0:
+        raise BackendUnavailableError(
+            "pybullet's EGL renderer did not load: it needs an EGL driver (Mesa's libegl1 and "
+            "libgl1-mesa-dri, which scripts/bootstrap.sh installs); or use pybullet?renderer=tiny")
+
 
 # optical frame (x right, y down, z forward) -> OpenGL eye frame (x right, y up, z back)
 _OPTICAL_TO_GL = np.diag([1.0, -1.0, -1.0, 1.0])

@@ -1,4 +1,4 @@
-"""The PyBullet backend's render paths: the EGL plugin against TinyRenderer, on the same scene."""
+"""The PyBullet backend's render paths: the EGL plugin and the ray caster against TinyRenderer, on the same scene."""
 
 from __future__ import annotations
 
@@ -30,28 +30,38 @@ def _look_frame(renderer: str, spec: DoorSpec, resolution: str):
         return r.camera.read()
 
 
+# each path's mean colour against TinyRenderer's: the EGL plugin lights by its own, brighter
+# light; the ray caster by the ambient and diffuse terms TinyRenderer is given
+COLOUR_BOUND = {"egl": 40.0, "raycast": 3.0}
+# the 99th percentile sits on edges: the ray caster draws a cylinder at its radius, PyBullet's
+# renderers about half a millimetre fatter (raycast.py), a pixel more of lever outline
+P99_BOUND = {"egl": 1e-3, "raycast": 2e-3}
+
+
 @pytest.mark.xdist_group("egl")
+@pytest.mark.parametrize("renderer", ["egl", "raycast"])
 @pytest.mark.parametrize("resolution", ["qvga", "vga"])
-def test_egl_sees_the_depth_tinyrenderer_sees_and_repeats_itself(resolution):
+def test_each_path_sees_the_depth_tinyrenderer_sees_and_repeats_itself(renderer, resolution):
     spec = DoorSpec.random(1)
     tiny = _look_frame("tiny", spec, resolution)
-    egl = _look_frame("egl", spec, resolution)
-    again = _look_frame("egl", spec, resolution)
-    assert np.array_equal(egl.rgb, again.rgb) and np.array_equal(egl.depth, again.depth, equal_nan=True)
-    assert egl.rgb.shape == tiny.rgb.shape and egl.depth.shape == tiny.depth.shape
-    both = np.isfinite(tiny.depth) & np.isfinite(egl.depth)
+    other = _look_frame(renderer, spec, resolution)
+    again = _look_frame(renderer, spec, resolution)
+    assert np.array_equal(other.rgb, again.rgb) and np.array_equal(other.depth, again.depth, equal_nan=True)
+    assert other.rgb.shape == tiny.rgb.shape and other.depth.shape == tiny.depth.shape
+    both = np.isfinite(tiny.depth) & np.isfinite(other.depth)
     assert both.mean() > 0.5  # the door fills the view
-    assert (np.isfinite(tiny.depth) != np.isfinite(egl.depth)).mean() < 0.002
-    dz = np.abs(egl.depth - tiny.depth)[both]
+    assert (np.isfinite(tiny.depth) != np.isfinite(other.depth)).mean() < 0.002
+    dz = np.abs(other.depth - tiny.depth)[both]
     # half a pixel of misalignment would put the median at millimetres on this slanted door
-    assert np.median(dz) < 1e-4 and np.percentile(dz, 99) < 1e-3, (np.median(dz), np.percentile(dz, 99))
-    # colours: the same scene, under the EGL plugin's own (brighter) light
-    drgb = egl.rgb.astype(float).mean((0, 1)) - tiny.rgb.astype(float).mean((0, 1))
-    assert np.all(np.abs(drgb) < 40), drgb
+    assert np.median(dz) < 1e-4 and np.percentile(dz, 99) < P99_BOUND[renderer], (np.median(dz),
+                                                                                  np.percentile(dz, 99))
+    drgb = other.rgb.astype(float).mean((0, 1)) - tiny.rgb.astype(float).mean((0, 1))
+    assert np.all(np.abs(drgb) < COLOUR_BOUND[renderer]), drgb
 
 
 @pytest.mark.xdist_group("egl")
-def test_the_localizer_finds_procedural_and_mesh_handles_on_the_egl_path():
+@pytest.mark.parametrize("renderer", ["egl", "raycast"])
+def test_the_localizer_finds_procedural_and_mesh_handles_on_each_path(renderer):
     specs = [DoorSpec.random(1)]
     for d in mesh_handle_dirs()[:1]:
         mesh = DoorSpec.random(2)
@@ -59,7 +69,7 @@ def test_the_localizer_finds_procedural_and_mesh_handles_on_the_egl_path():
         specs.append(mesh)
     for spec in specs:
         try:
-            seq, T_true = _head_camera_view(spec, 1, frames=3, backend="pybullet?renderer=egl")
+            seq, T_true = _head_camera_view(spec, 1, frames=3, backend=f"pybullet?renderer={renderer}")
         except BackendUnavailableError as e:  # pragma: no cover
             pytest.skip(str(e))
         _, last = _track(seq)
@@ -69,8 +79,56 @@ def test_the_localizer_finds_procedural_and_mesh_handles_on_the_egl_path():
         assert err["position_mm"] < 10.0 and err["axis_deg"] < 4.0 and err["normal_deg"] < 1.0, err
 
 
+def _hand_frame(backend: str):
+    """A noiseless VGA frame with the right hand and its wrist fiducial in view."""
+    from romeo_sdk.bench import _aim_and_ready
+
+    spec = DoorSpec.random(1)
+    with open_robot(backend, world=spec, seed=0) as r:
+        assert _aim_and_ready(r, spec)
+        r.camera.set_resolution("vga")
+        return r.camera.read()
+
+
+@pytest.mark.xdist_group("egl")
+def test_the_ray_caster_draws_the_wrist_fiducial_and_samples_where_it_is_told(monkeypatch):
+    """The fiducial's black cells where TinyRenderer draws them; and with its rays through the intrinsics'
+    pixel centres, the ray caster agrees with the EGL plugin at OpenGL's own pixel centres, which is how
+    TinyRenderer was found to sample half a pixel off them (camera.PIXEL_OFFSET)."""
+    import cv2
+    import romeo_backend_pybullet.backend as pb_backend
+    import romeo_backend_pybullet.raycast as raycast
+
+    tiny = _hand_frame("pybullet?noise=0")
+    ray = _hand_frame("pybullet?renderer=raycast&noise=0")
+    black = [(f.rgb.max(2) < 40).astype(np.uint8) for f in (tiny, ray)]
+    assert black[0].sum() > 100  # the fiducial's cells are in view
+    near = [cv2.dilate(b, np.ones((3, 3), np.uint8)).astype(bool) for b in black]
+    # TinyRenderer maps textures affinely in the image, the ray caster exactly: a pixel apart at most
+    assert (black[1].astype(bool) & near[0]).sum() > 0.95 * black[1].sum()
+    assert (black[0].astype(bool) & near[1]).sum() > 0.95 * black[0].sum()
+
+    class Centred(raycast.RaycastRenderer):
+        def __init__(self, p, textures=None):
+            super().__init__(p, textures, pixel_shift=(0.0, 0.0))
+
+    monkeypatch.setattr(pb_backend, "RaycastRenderer", Centred)
+    monkeypatch.setitem(pb_backend.PIXEL_OFFSET, "egl", (0.5, 0.5))
+    centred = _hand_frame("pybullet?renderer=raycast&noise=0")
+    try:
+        egl = _hand_frame("pybullet?renderer=egl&noise=0")
+    except BackendUnavailableError as e:  # pragma: no cover
+        pytest.skip(str(e))
+    # the door and the wall, away from the edges where the two disagree in shape (see raycast.py)
+    ok = [np.isfinite(f.depth) for f in (centred, egl, tiny)]
+    same = ok[0] & ok[1] & ok[2] & (np.abs(centred.depth - tiny.depth) < 0.005)
+    off_egl = np.median(np.abs(centred.depth - egl.depth)[same])
+    off_tiny = np.median(np.abs(centred.depth - tiny.depth)[same])
+    assert off_egl < 1e-4 and off_tiny > 5 * off_egl, (off_egl, off_tiny)
+
+
 def test_an_unknown_renderer_is_refused_with_the_choices():
-    with pytest.raises(CommandError, match="renderer 'opengl' unknown; choose one of tiny, egl"):
+    with pytest.raises(CommandError, match="renderer 'opengl' unknown; choose one of tiny, egl, raycast"):
         open_robot("pybullet?renderer=opengl")
 
 

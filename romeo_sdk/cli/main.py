@@ -46,9 +46,9 @@ def build_parser() -> argparse.ArgumentParser:
     bs.add_argument("--door-seed", type=int, default=0)
     bs.add_argument("--frames", type=int, default=30, help="frames per resolution")
     bs.add_argument("--sim-seconds", type=float, default=5.0, help="length of the real-time-factor run")
-    bs.add_argument("--renderers", default="tiny,egl",
+    bs.add_argument("--renderers", default="tiny,egl,raycast",
                     help="render paths of the pybullet backend to measure side by side, the first the "
-                         "baseline of the ratios (comma-separated: tiny, egl)")
+                         "baseline of the ratios (comma-separated: tiny, egl, raycast)")
     bs.add_argument("--json", help="write the figures here")
     bs.set_defaults(fn=cmd_bench)
     bc = bsub.add_parser("control", help="whole-body QP solve time (PlaCo vs OSQP) and the control tick")

@@ -1,12 +1,13 @@
 """The PyBullet backend: ``pybullet`` or ``pybullet?gui=1`` (options: ``noise=0``,
 ``physics_hz=200``, ``joint_offsets=1`` for a seeded per-joint encoder bias of up to
-2 deg, or ``joint_offsets=<deg>``, ``renderer=tiny|egl``).
+2 deg, or ``joint_offsets=<deg>``, ``renderer=tiny|egl|raycast``).
 
 Renderers. ``tiny`` (the default) is PyBullet's TinyRenderer, on one core;
 ``egl`` is PyBullet's EGL plugin on whatever OpenGL driver the machine has
-(Mesa's llvmpipe, on several cores, where there is no GPU). Their depth images
+(Mesa's llvmpipe, on several cores, where there is no GPU); ``raycast`` casts a
+ray per pixel into open3d's Embree scene (raycast.py). Their depth images
 agree to tens of micrometres; the EGL plugin shades by its own fixed light, so
-its colours are brighter. ``romeo bench sim`` measures both.
+its colours are brighter. ``romeo bench sim`` measures them side by side.
 
 Robot. ROMEO from the profile's URDF (light render meshes, original collision
 meshes), fixed-base, lifted so its sole touches the floor, placed relative to
@@ -51,6 +52,7 @@ from romeo_backend_pybullet.camera import (
 from romeo_backend_pybullet.door_world import DoorWorld
 from romeo_backend_pybullet.ground_truth import PyBulletGroundTruth
 from romeo_backend_pybullet.markers import Markers
+from romeo_backend_pybullet.raycast import RaycastRenderer
 from romeo_backend_pybullet.render_assets import render_urdf
 from romeo_backend_pybullet.sim_clock import SimClock
 from romeo_sdk.errors import BackendUnavailableError, CommandError, DoorSpecError, ProfileError
@@ -111,6 +113,7 @@ class PyBulletHardware(Hardware):
         self.p = None
         self.grasp_cid: int | None = None
         self._frame_counter = 0
+        self._raycast: RaycastRenderer | None = None
         self._gt = PyBulletGroundTruth(self)
 
     # ----------------------------------------------------------- lifecycle
@@ -424,14 +427,17 @@ class PyBulletHardware(Hardware):
         near, far = RENDER_NEAR_FAR, k.max_range + 0.5
         lk = dict(DEFAULT_LIGHT, **(light or {}))
         self.markers.place(self._T_world_link)
-        proj = projection_matrix(k, near, far, PIXEL_OFFSET[self.renderer])
-        img = self.p.getCameraImage(k.width, k.height, view_matrix(T_world_cam), proj,
-                                    renderer=self._renderer_flag(), flags=self.pb.ER_NO_SEGMENTATION_MASK,
-                                    lightDirection=list(lk["direction"]), lightAmbientCoeff=lk["ambient"],
-                                    lightDiffuseCoeff=lk["diffuse"], lightSpecularCoeff=lk["specular"],
-                                    shadow=0)
-        rgb = np.asarray(img[2], dtype=np.uint8).reshape(k.height, k.width, 4)[:, :, :3].copy()
-        clean = zbuffer_to_depth(np.asarray(img[3], dtype=np.float64).reshape(k.height, k.width), near, far)
+        if self.renderer == "raycast":
+            rgb, clean = self._raycaster().render(T_world_cam, k, near, far, lk)
+        else:
+            proj = projection_matrix(k, near, far, PIXEL_OFFSET[self.renderer])
+            img = self.p.getCameraImage(k.width, k.height, view_matrix(T_world_cam), proj,
+                                        renderer=self._renderer_flag(), flags=self.pb.ER_NO_SEGMENTATION_MASK,
+                                        lightDirection=list(lk["direction"]), lightAmbientCoeff=lk["ambient"],
+                                        lightDiffuseCoeff=lk["diffuse"], lightSpecularCoeff=lk["specular"],
+                                        shadow=0)
+            rgb = np.asarray(img[2], dtype=np.uint8).reshape(k.height, k.width, 4)[:, :, :3].copy()
+            clean = zbuffer_to_depth(np.asarray(img[3], dtype=np.float64).reshape(k.height, k.width), near, far)
         frames = []
         for _ in range(count):
             depth = apply_noise(clean, k, spec.noise, self.rng if self.noise else None)
@@ -440,7 +446,13 @@ class PyBulletHardware(Hardware):
         return frames
 
     def _renderer_flag(self) -> int:
-        return self.pb.ER_TINY_RENDERER if self.renderer == "tiny" else self.pb.ER_BULLET_HARDWARE_OPENGL
+        """PyBullet's renderer for getCameraImage (the ray-cast path draws its overview with TinyRenderer)."""
+        return self.pb.ER_BULLET_HARDWARE_OPENGL if self.renderer == "egl" else self.pb.ER_TINY_RENDERER
+
+    def _raycaster(self) -> RaycastRenderer:
+        if self._raycast is None:
+            self._raycast = RaycastRenderer(self.p, self.markers.textures)
+        return self._raycast
 
     def set_joint_positions(self, positions: dict[str, float]) -> None:
         """Teleport joints (evaluation scenes only) and hold them there."""
@@ -469,8 +481,11 @@ class PyBulletHardware(Hardware):
         k = intrinsics_for(spec, resolution)
         T = make_T(p=[0.0, 0.0, 50.0])  # far above everything, looking up at the sky
         t0 = time.perf_counter()
-        self.p.getCameraImage(k.width, k.height, view_matrix(T), projection_matrix(k, 0.05, 2.5),
-                              renderer=self._renderer_flag(), flags=self.pb.ER_NO_SEGMENTATION_MASK)
+        if self.renderer == "raycast":
+            self._raycaster().render(T, k, 0.05, 2.5, DEFAULT_LIGHT)
+        else:
+            self.p.getCameraImage(k.width, k.height, view_matrix(T), projection_matrix(k, 0.05, 2.5),
+                                  renderer=self._renderer_flag(), flags=self.pb.ER_NO_SEGMENTATION_MASK)
         return 1000 * (time.perf_counter() - t0)
 
     def render_overview(self, width: int, height: int) -> np.ndarray:

@@ -24,12 +24,16 @@ from romeo_sdk.errors import BackendUnavailableError
 from romeo_sdk.interfaces.camera import CameraIntrinsics
 from romeo_sdk.quiet import quiet_stdout
 
-# Where each renderer samples a pixel, in pixels from its corner (see projection_matrix).
-# Measured, not derived: with these, the two renderers' depth images of one scene agree
-# to tens of micrometres, and TinyRenderer's obeys the intrinsics (perception's tests).
+# Where each rasteriser samples a pixel, in pixels from its corner (see projection_matrix).
+# Measured against the ray caster, whose rays go through the intrinsics' pixel centres by
+# construction: at OpenGL's (0.5, 0.5) the EGL plugin agrees with it to ~20 um, while
+# TinyRenderer at (0.5, 0.5) sees the ray of pixel (u - 0.5, v + 0.5). The EGL path is set
+# to sample where TinyRenderer does, so that both give the images the door app was tuned
+# on; moving TinyRenderer onto the centres changes every frame, and waits for an
+# evaluation of the doors (the ray caster's ``pixel_shift`` says where it samples).
 PIXEL_OFFSET = {"tiny": (0.5, 0.5), "egl": (1.0, 0.0)}
-RENDERERS = tuple(PIXEL_OFFSET)
-
+TINY_PIXEL_SHIFT = (-0.5, 0.5)  # where TinyRenderer samples, from the intrinsics' pixel centre
+RENDERERS = (*PIXEL_OFFSET, "raycast")
 
 
 def load_egl(p) -> None:

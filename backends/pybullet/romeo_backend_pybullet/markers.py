@@ -23,6 +23,7 @@ class Markers:
 
         self.p = p
         self.bodies: list[tuple[int, str, np.ndarray]] = []
+        self.textures: dict[int, str] = {}  # body -> its texture's image file
         for spec in profile.markers.values():
             png = cache_root() / f"marker-{spec.dictionary}-{spec.id}.png"
             if not png.is_file():
@@ -34,6 +35,7 @@ class Markers:
             body = p.createMultiBody(0, -1, visual_mesh(p, quad, mesh_files), [0, 0, -10])
             p.changeVisualShape(body, -1, textureUniqueId=p.loadTexture(str(png)), rgbaColor=[1, 1, 1, 1])
             self.bodies.append((body, spec.frame, T_frame_marker(spec)))
+            self.textures[body] = str(png)
 
     def place(self, T_world_link: Callable[[str], np.ndarray]) -> None:
         """Each marker onto its link where the link is now."""

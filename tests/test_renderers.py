@@ -175,3 +175,24 @@ def test_the_depth_noise_model_keeps_its_frames_and_its_statistics():
     edge = np.isnan(fast[2:-2, k.width // 2 - 1: k.width // 2 + 1]).mean()
     assert edge == pytest.approx(spec.noise["edge_dropout"], abs=0.1)  # dropouts sit at the edge...
     assert np.isnan(fast[2:-2, 5: k.width // 2 - 5]).mean() == 0.0  # ...not over the surface
+
+
+@pytest.mark.xdist_group("egl")
+def test_the_perception_evaluation_renders_on_the_path_it_is_given(tmp_path):
+    """``romeo eval perception --backend pybullet?renderer=raycast`` judges the views of that path (its
+    JSON says which); a backend without the simulator's ground truth is refused before any view."""
+    import json
+
+    from romeo_sdk.cli.main import main
+
+    common = ["eval", "perception", "--views", "2", "--seed", "5", "--noise", "none"]
+    for name in ("tiny", "raycast"):
+        assert main([*common, "--backend", f"pybullet?renderer={name}", "--json", str(tmp_path / f"{name}.json")]) == 0
+    tiny, ray = (json.loads((tmp_path / f"{n}.json").read_text()) for n in ("tiny", "raycast"))
+    assert ray["backend"] == "pybullet?renderer=raycast"
+    for a, b in zip(tiny["per_view"], ray["per_view"], strict=True):
+        assert a["door"] == b["door"] and a["methods"]["ours"]["status"] == b["methods"]["ours"]["status"]
+        if a["methods"]["ours"]["status"] == "ok":  # the same scene seen the same way, by another renderer
+            assert abs(a["methods"]["ours"]["position_mm"] - b["methods"]["ours"]["position_mm"]) < 3.0
+    assert main([*common, "--backend", "replay:run.mcap", "--json", str(tmp_path / "x.json")]) != 0
+    assert not (tmp_path / "x.json").exists()

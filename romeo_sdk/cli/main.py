@@ -107,6 +107,9 @@ def build_parser() -> argparse.ArgumentParser:
                     help="ours, the 2017 seed pipeline, or both side by side on the same frames")
     pe.add_argument("--noise", choices=["sr300", "none"], default="sr300", help="depth noise model")
     pe.add_argument("--frames", type=int, default=5, help="frames per view (first detection, then tracking)")
+    pe.add_argument("--backend", default="pybullet",
+                    help="the simulator the views are rendered on, with its options: pybullet?renderer=egl "
+                         "or pybullet?renderer=raycast for the other render paths")
     pe.add_argument("--handles", help="folder of mesh-handle folders (default: ../shared/handles or $ROMEO_HANDLES)")
     pe.add_argument("--only", choices=["plain", "hand", "no_handle"],
                     help="sample one kind of view only (default: 70%% plain, 20%% hand, 10%% no handle)")

@@ -104,11 +104,11 @@ def _handle_points(T_world_handle: np.ndarray, spec: DoorSpec) -> np.ndarray:
     return (T_world_handle[:3, :3] @ local.T).T + T_world_handle[:3, 3]
 
 
-def render_view(view: View, noise: bool, frames: int):
-    """Frames of one view, how many lead in before the judged part, and the truth."""
+def render_view(view: View, noise: bool, frames: int, backend: str = "pybullet"):
+    """Frames of one view on simulator URI ``backend``, how many lead in before the judged part, and the truth."""
     from romeo_sdk.registry import open_robot
 
-    uri = "pybullet" if noise else "pybullet?noise=0"
+    uri = backend if noise else backend + ("&" if "?" in backend else "?") + "noise=0"
     with open_robot(uri, world=view.spec, seed=view.seed) as robot:
         gt = robot.ground_truth
         if gt is None:
@@ -240,9 +240,9 @@ def _localizers(methods: tuple[str, ...], frame) -> dict:
 
 
 def view_row(job: tuple) -> dict:
-    """One view rendered and given to every method: ``job`` is (view, methods, noise, frames)."""
-    view, methods, noise, frames = job
-    seq, lead, T_true, info = render_view(view, noise, frames)
+    """One view rendered and given to every method: ``job`` is (view, methods, noise, frames, backend)."""
+    view, methods, noise, frames, backend = job
+    seq, lead, T_true, info = render_view(view, noise, frames, backend)
     locs = _localizers(tuple(methods), seq[0])
     row = {"index": view.index, "seed": view.seed, "kind": info["judged"], "sampled_kind": view.kind,
            "handle": view.spec.handle.kind, "hinge_side": view.spec.hinge_side,
@@ -275,12 +275,14 @@ def view_row(job: tuple) -> dict:
 
 
 def run_views(views: list[View], methods: list[str], noise: bool, frames: int, progress=None,
-              workers: int = 1, executor: str = "local", address: str | None = None) -> list[dict]:
+              workers: int = 1, executor: str = "local", address: str | None = None,
+              backend: str = "pybullet") -> list[dict]:
     """Every view's row, in view order, whichever executor ran them (views are seeded: the same rows)."""
     from romeo_sdk.evaluation.executor import run_jobs
 
     out = []
-    for row in run_jobs(view_row, [(v, list(methods), noise, frames) for v in views], workers, executor, address):
+    jobs = [(v, list(methods), noise, frames, backend) for v in views]
+    for row in run_jobs(view_row, jobs, workers, executor, address):
         out.append(row)
         if progress is not None:
             progress(row)
@@ -423,13 +425,18 @@ def run_perception_eval(args) -> int:
 
     if args.views < 1:
         raise RomeoError("--views must be at least 1")
+    backend = getattr(args, "backend", "pybullet")
+    if backend.partition("?")[0] != "pybullet" or "noise=" in backend:
+        raise RomeoError(f"--backend {backend!r}: the views are rendered on the simulator, whose ground truth "
+                         f"judges them: give pybullet or pybullet?OPTIONS (e.g. pybullet?renderer=egl; "
+                         f"the depth noise is --noise)")
     methods = ["ours", "seed"] if args.method == "both" else [args.method]
     mesh_dirs = handle_dirs(args.handles) if args.handles else default_handle_dirs()
     views = [sample_view(args.seed, i, mesh_dirs, args.only) for i in range(args.views)]
     with tqdm(total=len(views), desc="perception views", unit="view", file=sys.stderr) as bar:
         rows = run_views(views, methods, args.noise == "sr300", args.frames, progress=lambda r: bar.update(1),
                          workers=getattr(args, "workers", 1), executor=getattr(args, "executor", "local"),
-                         address=getattr(args, "address", None))
+                         address=getattr(args, "address", None), backend=backend)
     summaries = {m: {**summarize(rows, m), "by_view": breakdown(rows, m)} for m in methods}
     print(table(summaries))
     out = Path(args.json)
@@ -441,7 +448,7 @@ def run_perception_eval(args) -> int:
                                                    if b["position_error_mm_median"] else None)
         print(f"ours vs seed on the same frames: {primary['hz_ratio_vs_seed']:.1f}x the rate, "
               f"{primary['position_error_ratio_vs_seed']:.2f}x the median position error")
-    doc = {**primary, "seed": args.seed, "noise": args.noise, "frames_per_view": args.frames,
+    doc = {**primary, "seed": args.seed, "noise": args.noise, "backend": backend, "frames_per_view": args.frames,
            "mesh_handles": [str(d) for d in mesh_dirs],
            "methods": summaries, "per_view": [{k: v for k, v in r.items() if not k.startswith("_")} for r in rows]}
     write_figures(out, doc)

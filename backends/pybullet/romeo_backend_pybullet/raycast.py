@@ -18,7 +18,9 @@ hit's distance along the optical axis: each ray has unit optical-axis
 component, so Embree's ``t_hit`` is that distance. Colour is the shape's
 colour, or its texture sampled at the hit (the wrist fiducial), lit by the
 ambient and diffuse terms the backend gives TinyRenderer; no specular term,
-no shadows.
+no shadows. Known differences from PyBullet's renderers: cylinders drawn at
+their radius (PyBullet's are ~0.5 mm fatter), textures mapped exactly (
+TinyRenderer maps them affinely), and one not yet explained (docs/simulation.md).
 """
 
 from __future__ import annotations

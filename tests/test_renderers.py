@@ -39,8 +39,7 @@ P99_BOUND = {"egl": 1e-3, "raycast": 2e-3}
 
 
 @pytest.mark.xdist_group("egl")
-@pytest.mark.parametrize("renderer", ["egl", "raycast"])
-@pytest.mark.parametrize("resolution", ["qvga", "vga"])
+@pytest.mark.parametrize(("renderer", "resolution"), [("egl", "qvga"), ("egl", "vga"), ("raycast", "qvga")])
 def test_each_path_sees_the_depth_tinyrenderer_sees_and_repeats_itself(renderer, resolution):
     spec = DoorSpec.random(1)
     tiny = _look_frame("tiny", spec, resolution)

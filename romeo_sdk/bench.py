@@ -61,13 +61,6 @@ def _control_loop(robot, seconds: float, camera_hz: float | None) -> float:
     return (clock.now() - t_start) / wall
 
 
-def _with_renderer(backend: str, renderer: str) -> str:
-    """``backend`` with ``renderer=`` set (replacing one the URI already had)."""
-    base, _, query = backend.partition("?")
-    kept = [kv for kv in query.split("&") if kv and not kv.startswith("renderer=")]
-    return base + "?" + "&".join([*kept, f"renderer={renderer}"])
-
-
 def _aim_and_ready(robot, spec) -> bool:
     """Head on the handle, arm in its ready posture, as an app looking at the door has them;
     returns whether the hand is in the image (the claim "robot in view")."""
@@ -114,11 +107,12 @@ def _measure_path(uri: str, spec, args: argparse.Namespace, no_camera: bool) -> 
 
 def run_bench(args: argparse.Namespace) -> int:
     """Each render path in turn on the same door; the first path listed is the baseline of the ratios."""
+    from romeo_sdk.registry import with_query
     from romeo_sdk.world.door_spec import DoorSpec
 
     spec = DoorSpec.random(args.door_seed)
     renderers = [r for r in (args.renderers or "").split(",") if r] if args.backend.startswith("pybullet") else []
-    paths = [(r, _with_renderer(args.backend, r)) for r in renderers] or [("", args.backend)]
+    paths = [(r, with_query(args.backend, renderer=r)) for r in renderers] or [("", args.backend)]
     out: dict[str, float | str] = {"backend": args.backend, "render_paths": ",".join(r for r, _ in paths)}
     per_path = {}
     for i, (name, uri) in enumerate(paths):

@@ -37,6 +37,15 @@ def parse_uri(uri: str) -> BackendURI:
     return BackendURI(raw, scheme.lower(), target, dict(parse_qsl(query, keep_blank_values=True)))
 
 
+def with_query(uri: str, **options: str) -> str:
+    """``uri`` with these query options set, replacing the ones it had: ``with_query("pybullet?gui=1",
+    renderer="egl")`` is ``pybullet?gui=1&renderer=egl``."""
+    head, _, query = uri.strip().partition("?")
+    kept = dict(parse_qsl(query, keep_blank_values=True))
+    kept.update(options)
+    return head + "?" + "&".join(f"{k}={v}" for k, v in kept.items())
+
+
 @dataclass(frozen=True)
 class BackendInfo:
     name: str

@@ -26,6 +26,7 @@ import numpy as np
 
 from romeo_sdk.errors import RomeoError
 from romeo_sdk.evaluation.handle_error import ground_truth_error
+from romeo_sdk.evaluation.sim_backend import simulator_uri
 from romeo_sdk.figures import write_figures
 from romeo_sdk.geometry import inv_T, make_T, rot_z
 from romeo_sdk.perception import make_localizer
@@ -106,9 +107,9 @@ def _handle_points(T_world_handle: np.ndarray, spec: DoorSpec) -> np.ndarray:
 
 def render_view(view: View, noise: bool, frames: int, backend: str = "pybullet"):
     """Frames of one view on simulator URI ``backend``, how many lead in before the judged part, and the truth."""
-    from romeo_sdk.registry import open_robot
+    from romeo_sdk.registry import open_robot, with_query
 
-    uri = backend if noise else backend + ("&" if "?" in backend else "?") + "noise=0"
+    uri = backend if noise else with_query(backend, noise="0")
     with open_robot(uri, world=view.spec, seed=view.seed) as robot:
         gt = robot.ground_truth
         if gt is None:
@@ -425,11 +426,10 @@ def run_perception_eval(args) -> int:
 
     if args.views < 1:
         raise RomeoError("--views must be at least 1")
-    backend = getattr(args, "backend", "pybullet")
-    if backend.partition("?")[0] != "pybullet" or "noise=" in backend:
-        raise RomeoError(f"--backend {backend!r}: the views are rendered on the simulator, whose ground truth "
-                         f"judges them: give pybullet or pybullet?OPTIONS (e.g. pybullet?renderer=egl; "
-                         f"the depth noise is --noise)")
+    backend = getattr(args, "backend", None)
+    if backend and "noise=" in backend:
+        raise RomeoError(f"--backend {backend!r}: the depth noise is --noise, not a backend option")
+    backend = simulator_uri(backend, "the perception evaluation judges views")
     methods = ["ours", "seed"] if args.method == "both" else [args.method]
     mesh_dirs = handle_dirs(args.handles) if args.handles else default_handle_dirs()
     views = [sample_view(args.seed, i, mesh_dirs, args.only) for i in range(args.views)]

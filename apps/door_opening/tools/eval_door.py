@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from romeo_sdk.errors import DoorSpecError, RomeoError
+from romeo_sdk.evaluation.sim_backend import simulator_uri
 from romeo_sdk.figures import plain, write_figures
 
 OPEN_HINGE = 0.35
@@ -191,26 +192,6 @@ def _journal_header(args, mesh_dirs: tuple[str, ...], overrides: dict, backend: 
     return header
 
 
-def _backend(args) -> str:
-    """The simulator URI every episode runs on: a pybullet one, whose ground truth judges the doors."""
-    uri = getattr(args, "backend", None) or "pybullet"
-    if uri.partition("?")[0] != "pybullet":
-        raise RomeoError(f"--backend {uri!r}: the door evaluation judges doors from the simulator's ground "
-                         "truth, so it runs on pybullet (with options, e.g. pybullet?renderer=egl)")
-    return uri
-
-
-def _check_backend(uri: str) -> str:
-    """Open the backend once before any episode: a bad option, or a renderer this machine cannot load,
-    is said at once, not by every worker."""
-    if uri != "pybullet":
-        from romeo_sdk.registry import open_robot
-
-        with open_robot(uri, seed=0):
-            pass
-    return uri
-
-
 def _overrides(args) -> dict:
     """``--set NAME=VALUE`` for every episode of the app, checked before any episode runs: a typo
     refused at once, not after an hour of doors run on the defaults."""
@@ -234,7 +215,7 @@ def run(args) -> int:
     mesh_dirs = tuple(str(d) for d in (handle_dirs(args.handles) if args.handles else default_handle_dirs()))
     overrides = _overrides(args)
     modes = ["ours", "seed"] if args.mode == "both" else [args.mode]
-    backend = _check_backend(_backend(args))
+    backend = simulator_uri(getattr(args, "backend", None), "the door evaluation judges doors")
     jobs = [(args.seed, i, m, args.close, mesh_dirs, overrides, backend)
             for m in modes for i in range(args.doors)]
     journal = Journal(Path(args.json), _journal_header(args, mesh_dirs, overrides, backend))

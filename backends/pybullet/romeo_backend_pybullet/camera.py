@@ -1,8 +1,9 @@
 """Rendering the head camera with PyBullet (TinyRenderer or the EGL plugin), plus an SR300-like depth noise model.
 
 Projection. The OpenGL projection is built from the profile's intrinsics
-(fx and fy may differ), so rendered pixels obey exactly the pinhole model
-``CameraIntrinsics`` reports.
+(fx and fy may differ), shifted per renderer to where that renderer samples a
+pixel (``PIXEL_OFFSET``): all paths sample where TinyRenderer does, half a
+pixel off the intrinsics' centres (see below).
 
 Depth noise (documented model, all parameters in the profile's
 ``cameras.<name>.noise``):
@@ -58,8 +59,8 @@ def projection_matrix(k: CameraIntrinsics, near: float, far: float,
                       offset: tuple[float, float] = (0.5, 0.5)) -> list[float]:
     """Column-major OpenGL projection for pinhole intrinsics (pixel centres at integers).
 
-    ``offset`` is where a renderer samples a pixel, in pixels from its corner, so that
-    the centre of pixel (u, v) sees the ray the intrinsics give it.
+    ``offset`` is where the renderer samples a pixel, in pixels from its corner: with the
+    true one, pixel (u, v) sees the ray the intrinsics give it (see ``PIXEL_OFFSET``).
     """
     W, H = k.width, k.height
     P = np.zeros((4, 4))

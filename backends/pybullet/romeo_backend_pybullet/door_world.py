@@ -43,7 +43,7 @@ class HandleGeometry:
 
 def visual_mesh(p, mesh: dict, mesh_files: bool, **kw) -> int:
     """A visual shape from inline vertex arrays, or from the same mesh as an OBJ file where
-    the renderer reads files only (the EGL plugin)."""
+    the renderer reads files only (the EGL plugin, the ray caster)."""
     if not mesh_files:
         return p.createVisualShape(p.GEOM_MESH, **mesh, **kw)
     from romeo_backend_pybullet.render_assets import mesh_obj

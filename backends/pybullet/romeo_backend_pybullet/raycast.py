@@ -4,7 +4,7 @@ Why it was built. TinyRenderer rasterises on one thread and pays per covered
 pixel for every triangle, the wall and floor included; the EGL plugin pays for
 its fixed 1024x768 window on every frame. A ray cast pays once per pixel, on
 every core. Measured side by side in ``romeo bench sim``, it does not beat the
-EGL path on a 2-core machine (Embree's casts cost ~150 ns a ray there). It
+EGL path on a 2-core machine (Embree's casts cost 150-250 ns a ray there). It
 stays as the path whose rays can go exactly through the intrinsics' pixel
 centres (``pixel_shift=(0, 0)``), which is how TinyRenderer was found to sample
 half a pixel off them (camera.PIXEL_OFFSET); by default it samples where
@@ -31,10 +31,10 @@ import numpy as np
 
 from romeo_backend_pybullet.camera import TINY_PIXEL_SHIFT
 from romeo_sdk.errors import BackendUnavailableError
-from romeo_sdk.geometry import pose_to_T
+from romeo_sdk.geometry import inv_T, pose_to_T
 from romeo_sdk.interfaces.camera import CameraIntrinsics
 
-CYLINDER_SEGMENTS = 24  # around a cylinder's axis (TinyRenderer's own tessellation is as fine)
+CYLINDER_SEGMENTS = 24  # around a cylinder's axis: the polygon is within 0.9% of the radius
 BACKGROUND = (1.0, 1.0, 1.0)  # where no ray hits between the planes: TinyRenderer's clear colour
 
 
@@ -186,8 +186,9 @@ class RaycastRenderer:
         if self._parts is None:
             self._parts = self._load_parts()
         poses = self._poses(self._parts)
+        T_optical_world = inv_T(T_world_optical)
         seen = [(q, T) for q, T in zip(self._parts, poses, strict=True)
-                if _in_view(T @ np.append(q.centre, 1.0), q.radius, T_world_optical, k, far)]
+                if _in_view(T_optical_world @ (T @ np.append(q.centre, 1.0)), q.radius, k, far)]
         parts = [q for q, _ in seen]
         scene, first = self._scene(parts, [T for _, T in seen])
 
@@ -231,10 +232,9 @@ class RaycastRenderer:
         return q.texture[row, col] / 255.0 * q.rgb
 
 
-def _in_view(c_world: np.ndarray, radius: float, T_world_optical: np.ndarray, k: CameraIntrinsics,
-             far: float) -> bool:
-    """Whether a sphere may show in the image (a conservative frustum test)."""
-    c = np.linalg.solve(T_world_optical, c_world)[:3]
+def _in_view(c_optical: np.ndarray, radius: float, k: CameraIntrinsics, far: float) -> bool:
+    """Whether a sphere (centre in the optical frame) may show in the image (a conservative frustum test)."""
+    c = c_optical[:3]
     if c[2] + radius < 0 or c[2] - radius > far:
         return False
     if c[2] - radius <= 0:

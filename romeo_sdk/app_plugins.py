@@ -22,6 +22,8 @@ if TYPE_CHECKING:
     from romeo_sdk.robot import Robot
 
 ENTRY_POINT_GROUP = "romeo_sdk.apps"
+#: functions ``add(groups: CommandGroups)`` that add a plugin's own commands (a backend's, e.g. a stub server)
+COMMANDS_GROUP = "romeo_sdk.commands"
 
 
 class AppResult(Protocol):
@@ -99,5 +101,16 @@ def load_apps() -> list[AppPlugin]:
         try:
             out.append(load_app(name))
         except AppNotFoundError:
+            continue
+    return out
+
+
+def load_command_plugins() -> list[Callable[[CommandGroups], None]]:
+    """Every installed ``romeo_sdk.commands`` function that imports (a broken one is left out)."""
+    out = []
+    for ep in sorted(metadata.entry_points(group=COMMANDS_GROUP), key=lambda e: e.name):
+        try:
+            out.append(ep.load())
+        except ImportError:
             continue
     return out

@@ -127,11 +127,14 @@ def build_parser() -> argparse.ArgumentParser:
     se.add_argument("--json", default="out/eval_servo.json")
     se.set_defaults(fn=cmd_eval_servo)
     # the apps' own commands (romeo door, romeo eval door, ...), from their plugins
-    from romeo_sdk.app_plugins import CommandGroups, load_apps
+    from romeo_sdk.app_plugins import CommandGroups, load_apps, load_command_plugins
 
     groups = CommandGroups(root=sub, eval=esub, bench=bsub)
     for plugin in load_apps():
         plugin.add_commands(groups)
+    # commands a backend brings (romeo naoqi-stub, romeo bench naoqi): functions of the groups
+    for add in load_command_plugins():
+        add(groups)
     return ap
 
 

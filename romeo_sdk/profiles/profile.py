@@ -160,6 +160,27 @@ class CameraSpec:
 
 
 @dataclass(frozen=True)
+class NaoqiSpec:
+    """How NAOqi names this robot's parts: ALMotion's chains and ALVideoDevice's camera indexes.
+
+    ``cameras`` maps a NAOqi camera index to the profile camera whose images it
+    serves; ``color_camera`` and ``depth_camera`` are the indexes a client reads
+    an RGB-D frame from (registered, as the profile camera they name is).
+    ``velocity_horizon`` bounds the ``naoqi://`` backend's emulated velocity: a
+    joint's moving target stays within ``|v|`` times it of the joint, so a
+    client that drops out moves a joint by at most that much.
+    """
+
+    chains: dict[str, tuple[str, ...]] = field(default_factory=dict)
+    cameras: dict[int, str] = field(default_factory=dict)
+    color_camera: int = 0
+    depth_camera: int = 2
+    velocity_horizon: float = 0.1
+    cycle: float = 0.01  # s, the stub's motion cycle (NAOqi's DCM runs at 10-20 ms)
+    torso_frame: str = ""  # ALMotion's FRAME_TORSO (the model's base link when empty)
+
+
+@dataclass(frozen=True)
 class RobotProfile:
     name: str
     model: ModelSpec
@@ -171,6 +192,7 @@ class RobotProfile:
     postures: dict[str, dict[str, float]] = field(default_factory=dict)
     whole_body: WholeBodySpec = field(default_factory=WholeBodySpec)
     markers: dict[str, MarkerSpec] = field(default_factory=dict)
+    naoqi: NaoqiSpec = field(default_factory=NaoqiSpec)
     source: str = ""
 
     def posture(self, name: str, joints: tuple[str, ...]) -> dict[str, float]:
@@ -269,6 +291,26 @@ def _head(name: str, h: dict[str, Any], source: str) -> HeadSpec:
     return HeadSpec(name, joints, **roles)
 
 
+def _naoqi(n: dict[str, Any], cameras: dict[str, CameraSpec], source: str) -> NaoqiSpec:
+    try:
+        idx = {int(k): str(v) for k, v in n.get("cameras", {}).items()}
+    except ValueError:
+        raise ProfileError(f"profile {source}: naoqi.cameras maps camera indexes (0, 1, 2) to cameras") from None
+    bad = [v for v in idx.values() if v not in cameras]
+    if bad:
+        raise ProfileError(f"profile {source}: naoqi.cameras names cameras the profile lacks: {', '.join(bad)}")
+    spec = NaoqiSpec({str(k): tuple(v) for k, v in n.get("chains", {}).items()}, idx,
+                     int(n.get("color_camera", 0)), int(n.get("depth_camera", 2)),
+                     float(n.get("velocity_horizon", 0.1)), float(n.get("cycle", 0.01)),
+                     str(n.get("torso_frame", "")))
+    if idx and (spec.color_camera not in idx or spec.depth_camera not in idx):
+        raise ProfileError(f"profile {source}: naoqi.color_camera and depth_camera must be in naoqi.cameras")
+    if not 0.0 < spec.velocity_horizon <= 0.5 or not 0.001 <= spec.cycle <= 0.05:
+        raise ProfileError(f"profile {source}: naoqi.velocity_horizon is in (0, 0.5] s, naoqi.cycle in "
+                           "[0.001, 0.05] s")
+    return spec
+
+
 def parse_profile(data: dict[str, Any], source: str = "<dict>") -> RobotProfile:
     """Build a profile from parsed TOML, with errors naming the missing key."""
     try:
@@ -318,6 +360,7 @@ def parse_profile(data: dict[str, Any], source: str = "<dict>") -> RobotProfile:
                                    tuple(float(v) for v in k["rpy"]), str(k["dictionary"]), int(k["id"]),
                                    float(k["size"]))
                      for n, k in data.get("markers", {}).items()},
+            naoqi=_naoqi(data.get("naoqi", {}), cameras, source),
         )
     except KeyError as e:
         raise ProfileError(f"profile {source}: missing key {e}") from None

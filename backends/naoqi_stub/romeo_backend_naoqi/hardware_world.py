@@ -1,0 +1,110 @@
+"""A world made of any SDK backend's ``Hardware``: the PyBullet door scene behind the NAOqi protocol.
+
+The stub's motion layer sends position setpoints once per cycle; a ``Hardware``
+takes joint velocities. Each cycle this world commands the velocity that
+carries a joint along its setpoint path (the setpoints' rate), plus a pull
+toward the last setpoint that removes what the servo lagged, so a joint
+follows NAOqi's interpolation and stops where its setpoint stops.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+
+import cv2
+import numpy as np
+
+from romeo_sdk.errors import CommandError
+from romeo_sdk.hardware import BackendOptions, Hardware
+from romeo_sdk.model import KinematicModel
+from romeo_sdk.profiles.profile import RobotProfile
+
+from .world import World, profile_joints
+
+CATCH_UP = 0.05  # s: the time constant over which a joint closes the gap to its setpoint
+
+
+class HardwareWorld(World):
+    """``uri`` (``pybullet``, ``pybullet?renderer=egl``) opened as an SDK backend with ``world`` (a door spec).
+
+    A joint with stiffness 0 is held where it is: an SDK ``Hardware`` has no
+    torque-off command, so the stub cannot let such a joint fall under gravity.
+    """
+
+    def __init__(self, uri: str, profile: RobotProfile, model: KinematicModel, world: object = None,
+                 seed: int = 0) -> None:
+        from romeo_sdk.registry import load_backend, parse_uri
+
+        parsed = parse_uri(uri)
+        self.hw: Hardware = load_backend(parsed.scheme).create(
+            parsed, BackendOptions(profile=profile, model=model, seed=seed, world=world))
+        if self.hw.clock_step is None:
+            raise CommandError(f"the stub's world must be a simulator with its own clock; {uri!r} runs on "
+                               "wall time (a robot is driven through naoqi:// itself, not through a stub)")
+        frozen = set(profile.model.sim_frozen)
+        names = tuple(n for n in profile.controlled_joints() if n not in frozen)
+        self.joints = profile_joints(profile, model, names)
+        self.profile = profile
+        self._arm_joints = tuple(n for n, j in self.joints.items() if not j.hand)
+        self._last: dict[str, float] = {}
+        self._hand_cmd: dict[str, float] = {}
+
+    def start(self) -> None:
+        self.hw.connect()
+        self._last = self.read_sensors()
+
+    def close(self) -> None:
+        self.hw.disconnect()
+
+    def read_sensors(self) -> dict[str, float]:
+        st = self.hw.read_joints(self._arm_joints)
+        out = dict(zip(st.names, (float(q) for q in st.position), strict=True))
+        for n, j in self.joints.items():
+            if j.hand:
+                out[n] = float(self.hw.read_hand(n))
+        return out
+
+    def write_actuators(self, values: Mapping[str, float], dt: float) -> None:
+        q = self.hw.read_joints(self._arm_joints)
+        measured = dict(zip(q.names, q.position, strict=True))
+        v = np.zeros(len(self._arm_joints))
+        for i, n in enumerate(self._arm_joints):
+            if n not in values:  # limp: held (see the class docstring)
+                self._last.pop(n, None)
+                continue
+            a = float(values[n])
+            prev = self._last.get(n, measured[n])
+            vel = (a - prev) / dt + (prev - measured[n]) / max(CATCH_UP, dt)
+            lim = self.joints[n].velocity
+            v[i] = min(lim, max(-lim, vel))
+            self._last[n] = a
+        self.hw.command_velocities(self._arm_joints, v)
+        for n, j in self.joints.items():
+            if j.hand and n in values and self._hand_cmd.get(n) != values[n]:
+                self._hand_cmd[n] = float(values[n])
+                # the motion layer ramps the aperture already; the hand follows at its own top speed
+                self.hw.command_hand(n, float(values[n]), j.velocity)
+
+    def advance(self, dt: float) -> None:
+        self.hw.clock.sleep(dt)
+
+    def image(self, camera: str, width: int, height: int) -> tuple[np.ndarray, np.ndarray]:
+        spec = self.profile.cameras[camera]
+        sizes = sorted(spec.resolutions.items(), key=lambda kv: kv[1][0])
+        exact = next((r for r, s in sizes if s == (width, height)), None)
+        # a size the profile lacks comes from the smallest one at least as large (or the largest), resized
+        res = exact or next((r for r, s in sizes if s[0] >= width), sizes[-1][0])
+        f = self.hw.read_rgbd(camera, res)
+        if exact:
+            return f.rgb, f.depth
+        rgb = cv2.resize(f.rgb, (width, height), interpolation=cv2.INTER_AREA)
+        depth = cv2.resize(f.depth, (width, height), interpolation=cv2.INTER_NEAREST)
+        return rgb, depth
+
+    def ground_truth(self) -> dict[str, float]:
+        gt = self.hw.ground_truth()
+        if gt is None:
+            return {}
+        return {"hinge_angle": float(gt.hinge_angle()), "handle_angle": float(gt.handle_angle()),
+                "latched": float(gt.latched()), "grasped": float(gt.grasped()),
+                "time": float(self.hw.clock.now())}

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from collections.abc import Sequence
+from contextlib import AbstractContextManager
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
@@ -146,6 +147,19 @@ class _MeasuredFK:
         return self.ik.T_base(frame)
 
 
+@dataclass(frozen=True)
+class Simulation:
+    """A simulated robot served for an evaluation: the URI that drives it, and the judge's view of its world.
+
+    ``ground_truth`` is ``None`` where the robot opened on ``uri`` carries its
+    own (an in-process simulator); a robot behind a protocol (the NAOqi stub)
+    has none, and the judge reads the server's world instead.
+    """
+
+    uri: str
+    ground_truth: GroundTruth | None = None
+
+
 class Backend(ABC):
     """The factory an entry point of the ``romeo_sdk.backends`` group names."""
 
@@ -155,3 +169,12 @@ class Backend(ABC):
 
     @abstractmethod
     def create(self, uri: BackendURI, options: BackendOptions) -> Hardware: ...
+
+    #: whether ``simulate`` serves a simulated robot (an evaluation may then run on this backend)
+    simulates: bool = False
+
+    def simulate(self, uri: BackendURI, options: BackendOptions) -> AbstractContextManager[Simulation]:
+        """A simulated robot of this backend's kind, serving ``options.world``, for as long as the block runs."""
+        from romeo_sdk.errors import BackendUnavailableError
+
+        raise BackendUnavailableError(f"backend '{self.name}' serves no simulated robot to evaluate on")

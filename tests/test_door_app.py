@@ -125,7 +125,7 @@ def test_opens_a_door_end_to_end_judged_by_ground_truth():
     from apps.door_opening.tools.eval_door import _judge_open, _Monitor
 
     with open_robot("pybullet", world=door(), seed=109) as robot:
-        monitor = _Monitor(robot)
+        monitor = _Monitor(robot, robot.ground_truth)
         robot.clock.on_tick.append(monitor)
         res = DoorOpeningApp(robot).run()
         gt = robot.ground_truth
@@ -146,7 +146,7 @@ def _judged_run(index: int, close: bool = False):
     spec = door_for(0, index, [])
     events: list[tuple[str, str, str]] = []
     with open_robot("pybullet", world=spec, seed=int(spec.seed)) as robot:
-        monitor = _Monitor(robot)
+        monitor = _Monitor(robot, robot.ground_truth)
         robot.clock.on_tick.append(monitor)
         res = DoorOpeningApp(robot, on_phase=lambda *e: events.append(e)).run(close=close)
         judged = _judge_open(robot, monitor)
@@ -231,7 +231,7 @@ def test_a_left_hinge_door_is_opened_and_closed_by_the_left_hand_the_right_arm_n
     spec = door_for(0, 18, [])
     assert spec.hinge_side == "left" and spec.robot.shoulder == "left"
     with open_robot("pybullet", world=spec, seed=int(spec.seed)) as robot:
-        monitor = _Monitor(robot)
+        monitor = _Monitor(robot, robot.ground_truth)
         robot.clock.on_tick.append(monitor)
         q_right = robot.right_arm.state().position
         res = DoorOpeningApp(robot).run(close=True)
@@ -397,7 +397,7 @@ def test_a_door_a_metre_wide_opens_and_the_arm_gets_back_to_rest():
     spec = door_for(0, 55, [])
     assert spec.width > 0.99
     with open_robot("pybullet", world=spec, seed=int(spec.seed)) as robot:
-        monitor = _Monitor(robot)
+        monitor = _Monitor(robot, robot.ground_truth)
         robot.clock.on_tick.append(monitor)
         res = DoorOpeningApp(robot).run()
         judged = _judge_open(robot, monitor)

@@ -45,6 +45,22 @@ __all__ = [
 ]
 
 RATE_TOL = 0.10  # relative error allowed on the commanded rate
+WALL_CLOCK_TOL = 0.01  # s a wall-clock robot's stamps may stray: a frame's transfer, a sleep's overshoot
+
+
+def time_tol(robot: Robot) -> float:
+    """How far two instants the contract expects equal may differ: 0 on a lock-step clock (a simulator's
+    or a replay's, which lands on exact instants), a few milliseconds on a wall-clock robot."""
+    return 0.0 if robot.hardware.clock_step is not None else WALL_CLOCK_TOL
+
+
+def approx_time(robot: Robot, expected: float, exact: float | None = None):
+    """``expected`` exactly (to ``exact``, or pytest's default) on a lock-step clock, within
+    ``WALL_CLOCK_TOL`` on a wall clock."""
+    tol = time_tol(robot)
+    if tol == 0.0:
+        return pytest.approx(expected) if exact is None else pytest.approx(expected, abs=exact)
+    return pytest.approx(expected, abs=tol)
 
 
 def feed(arm, clock, v, seconds: float, tick: float = 0.01):
@@ -84,7 +100,7 @@ def test_frame_shapes_dtypes_and_intrinsics(robot, resolution):
     assert valid.min() >= k.min_range and valid.max() <= k.max_range
     assert f.T_base_camera.shape == (4, 4)
     np.testing.assert_allclose(f.T_base_camera[:3, :3] @ f.T_base_camera[:3, :3].T, np.eye(3), atol=1e-6)
-    assert f.stamp == pytest.approx(robot.clock.now())
+    assert f.stamp == approx_time(robot, robot.clock.now())
 
 
 def test_frame_ids_increase_and_stamps_follow_the_clock(robot):
@@ -92,7 +108,7 @@ def test_frame_ids_increase_and_stamps_follow_the_clock(robot):
     robot.clock.sleep(0.1)
     b = robot.camera.read()
     assert b.frame_id > a.frame_id
-    assert b.stamp - a.stamp == pytest.approx(0.1, abs=1e-9)
+    assert b.stamp - a.stamp == approx_time(robot, 0.1, exact=1e-9)
 
 
 def test_unknown_resolution_is_a_clear_error(robot):

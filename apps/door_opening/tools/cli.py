@@ -27,6 +27,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="change a parameter of the app, e.g. pull.speed=0.3 (see apps/door_opening/config.py); "
                         "perception.NAME for the localizer's")
     p.add_argument("--json", help="write the episode report here")
+    p.add_argument("--write-door", metavar="FILE",
+                   help="write the door this command would run on (DoorSpec JSON) and exit: e.g. for "
+                        "romeo naoqi-stub --door FILE, then romeo door --backend naoqi://...")
     p.add_argument("--overview", help="write a third-person PNG of the end state here (simulation)")
 
 
@@ -88,6 +91,10 @@ def run(args: argparse.Namespace) -> int:
         overrides["arm"] = args.arm
     config = DoorAppConfig.for_robot("romeo").with_overrides(overrides, where="--set")
     uri, sim = _backend_uri(args)
+    if args.write_door:
+        door_from_args(args).save(args.write_door)
+        print(f"wrote {args.write_door} (romeo naoqi-stub --door {args.write_door} serves it)")
+        return 0
     spec = door_from_args(args) if sim else None
     seed = args.seed if args.seed is not None else (spec.seed or 0 if spec is not None else 0)
     if spec is not None:

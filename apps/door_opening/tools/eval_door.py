@@ -47,8 +47,8 @@ class _Monitor:
     """Every control tick: joint limits of every arm (the app may use either); every 10th: self-collision
     pairs (ground truth, evaluator only)."""
 
-    def __init__(self, robot) -> None:
-        self.robot, self.gt = robot, robot.ground_truth
+    def __init__(self, robot, gt) -> None:
+        self.robot, self.gt = robot, gt
         self.names = list(dict.fromkeys(n for arm in robot.arms.values() for n in arm.joint_names))
         j = robot.model.joints
         self.lower = np.array([j[n].lower for n in self.names])
@@ -68,7 +68,7 @@ class _Monitor:
 
 
 def _judge_open(robot, monitor: _Monitor) -> dict:
-    gt = robot.ground_truth
+    gt = monitor.gt
     rest = robot.profile.postures.get("rest", {})
     rest_err = 0.0
     for arm in robot.arms.values():  # every arm: the app may use either
@@ -82,18 +82,19 @@ def _judge_open(robot, monitor: _Monitor) -> dict:
     return checks
 
 
-def _click(robot) -> tuple[float, float]:
+def _click(robot, gt) -> tuple[float, float]:
     """The 2017 operator's click on the grip (the evaluator plays the user of the seed recipe)."""
     from romeo_sdk.evaluation.perception_eval import _click as click_at
     from romeo_sdk.geometry import inv_T
 
     cam = next(iter(robot.cameras.values()))
-    T = inv_T(cam.T_base_camera()) @ robot.ground_truth.T_base_handle()
+    T = inv_T(cam.T_base_camera()) @ gt.T_base_handle()
     return click_at(cam.intrinsics, T, along=0.06)
 
 
 def run_episode(seed: int, index: int, mode: str = "ours", close: bool = False,
                 mesh_dirs: tuple[str, ...] = (), overrides: dict | None = None, backend: str = "pybullet") -> dict:
+    from romeo_sdk.evaluation.sim_backend import simulated
     from romeo_sdk.registry import open_robot
 
     try:
@@ -101,8 +102,11 @@ def run_episode(seed: int, index: int, mode: str = "ours", close: bool = False,
     except DoorSpecError as e:  # no stance clear of this door's swing: a failed setup, not a lost batch
         return _setup_failed(seed, index, mode, close, mesh_dirs, e)
     row: dict = {"index": index, "door_seed": spec.seed, "mode": mode, "door": spec.to_dict()}
-    with open_robot(backend, world=spec, seed=int(spec.seed or 0)) as robot:
-        monitor = _Monitor(robot)
+    # on a backend that serves the door (a NAOqi stub), the judge reads the server's world
+    with simulated(backend, spec, int(spec.seed or 0)) as sim, \
+            open_robot(sim.uri, world=spec, seed=int(spec.seed or 0)) as robot:
+        gt = sim.ground_truth or robot.ground_truth
+        monitor = _Monitor(robot, gt)
         robot.clock.on_tick.append(monitor)
         judged: dict = {}
 
@@ -110,7 +114,7 @@ def run_episode(seed: int, index: int, mode: str = "ours", close: bool = False,
             if name == "retract" and event in ("ok", "failed"):
                 judged.update(_judge_open(robot, monitor))
 
-        app = _app(robot, mode, on_phase, overrides or {})
+        app = _app(robot, mode, on_phase, overrides or {}, gt)
         try:
             res = app.run(close=close)
         except RomeoError as e:  # never lose a batch to one door
@@ -119,7 +123,6 @@ def run_episode(seed: int, index: int, mode: str = "ours", close: bool = False,
             res = EpisodeResult(False, None, failure_reason=f"{type(e).__name__}: {e}", failed_phase="?")
         if not judged:
             judged.update(_judge_open(robot, monitor))
-        gt = robot.ground_truth
         row.update(app_success=res.success, app_door_angle=res.door_angle_rad, failure_reason=res.failure_reason,
                    failed_phase=res.failed_phase, sim_time_s=res.sim_time_s, wall_time_s=res.wall_time_s,
                    phases=[vars(p) for p in res.phases], **judged)
@@ -131,7 +134,7 @@ def run_episode(seed: int, index: int, mode: str = "ours", close: bool = False,
     return row
 
 
-def _app(robot, mode: str, on_phase, overrides: dict):
+def _app(robot, mode: str, on_phase, overrides: dict, gt):
     """The door app (``overrides`` set on the robot's configuration), or the 2017 recipe with the
     evaluator clicking on the handle as its operator did (its numbers are 2017's: no overrides)."""
     from ..app import DoorOpeningApp
@@ -146,7 +149,7 @@ def _app(robot, mode: str, on_phase, overrides: dict):
     head = next(iter(robot.heads.values()))
     head.set_targets({k: v for k, v in LOOK_2017.items() if k in head.joint_names})
     robot.clock.sleep(1.5)
-    app.click = _click(robot)
+    app.click = _click(robot, gt)
     return app
 
 
@@ -215,7 +218,7 @@ def run(args) -> int:
     mesh_dirs = tuple(str(d) for d in (handle_dirs(args.handles) if args.handles else default_handle_dirs()))
     overrides = _overrides(args)
     modes = ["ours", "seed"] if args.mode == "both" else [args.mode]
-    backend = simulator_uri(getattr(args, "backend", None), "the door evaluation judges doors")
+    backend = simulator_uri(getattr(args, "backend", None), "the door evaluation judges doors", served=True)
     jobs = [(args.seed, i, m, args.close, mesh_dirs, overrides, backend)
             for m in modes for i in range(args.doors)]
     journal = Journal(Path(args.json), _journal_header(args, mesh_dirs, overrides, backend))

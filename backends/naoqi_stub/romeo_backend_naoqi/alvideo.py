@@ -49,7 +49,8 @@ class ALVideoDevice:
         self._cameras = profile.naoqi.cameras
         self._subs: dict[str, _Subscription] = {}
         self._lock = threading.Lock()
-        self._cache: dict[tuple[int, int, int], tuple[float, bytes]] = {}
+        self._frame: dict[tuple[str, int, int], tuple[float, np.ndarray, np.ndarray]] = {}
+        self._cache: dict[tuple[str, int, int, int], tuple[float, bytes]] = {}
 
     def subscribeCamera(self, name, cameraIndex, resolution, colorSpace, fps) -> str:
         if not isinstance(name, str) or not name:
@@ -112,13 +113,16 @@ class ALVideoDevice:
         sub = self._sub(nameId)
         w, h = resolution_size(sub.resolution)
         spec = self._profile.cameras[self._cameras[sub.camera]]
-        key = (sub.camera, sub.resolution, sub.colorspace)
-        with self._m.world_lock:  # the world renders between two cycles' physics
+        with self._m.world_access():  # one render serves every colour space of this size and instant
             stamp = self._m.time
-            cached = self._cache.get(key)
-            if cached is None or cached[0] != stamp:
-                rgb, depth = self._m.world.image(spec.name, w, h)
-                cached = self._cache[key] = (stamp, self._encode(spec, rgb, depth, sub.colorspace))
+            key = (spec.name, w, h)
+            if self._frame.get(key, (None,))[0] != stamp:
+                self._frame[key] = (stamp, *self._m.world.image(spec.name, w, h))
+            _, rgb, depth = self._frame[key]
+        ekey = (spec.name, w, h, sub.colorspace)
+        cached = self._cache.get(ekey)
+        if cached is None or cached[0] != stamp:  # encoded outside the world's lock
+            cached = self._cache[ekey] = (stamp, self._encode(spec, rgb, depth, sub.colorspace))
         sec = int(stamp)
         hx, vy = math.radians(spec.hfov_deg) / 2, math.radians(spec.vfov_deg) / 2
         layers = COLOR_SPACES[sub.colorspace][1]

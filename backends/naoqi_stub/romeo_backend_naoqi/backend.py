@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Sequence
+from contextlib import AbstractContextManager
 from typing import Any
 from urllib.parse import urlparse
 
@@ -20,7 +21,7 @@ import numpy as np
 
 from romeo_sdk.errors import BackendUnavailableError, CommandError, ConnectionLostError, ProfileError
 from romeo_sdk.hardware import Backend as _Backend
-from romeo_sdk.hardware import BackendOptions, BackendURI, Hardware
+from romeo_sdk.hardware import BackendOptions, BackendURI, Hardware, Simulation
 from romeo_sdk.interfaces.camera import CameraIntrinsics, RGBDFrame
 from romeo_sdk.interfaces.joints import JointState
 from romeo_sdk.parts.camera import T_frame_optical, intrinsics_for
@@ -269,6 +270,13 @@ class Backend(_Backend):
     name = "naoqi"
     description = "a NAOqi robot, real or romeo naoqi-stub, over libqi (naoqi://HOST:PORT)"
     available = True
+    simulates = True
 
     def create(self, uri: BackendURI, options: BackendOptions) -> Hardware:
         return NaoqiHardware(uri, options)
+
+    def simulate(self, uri: BackendURI, options: BackendOptions) -> AbstractContextManager[Simulation]:
+        """A ``romeo naoqi-stub`` serving ``options.world`` on a free loopback port (an evaluation's door)."""
+        from .simulation import stub_simulation
+
+        return stub_simulation(uri, options)

@@ -101,10 +101,13 @@ class HardwareWorld(World):
         depth = cv2.resize(f.depth, (width, height), interpolation=cv2.INTER_NEAREST)
         return rgb, depth
 
-    def ground_truth(self) -> dict[str, float]:
+    def ground_truth(self, name: str) -> object:
         gt = self.hw.ground_truth()
         if gt is None:
-            return {}
-        return {"hinge_angle": float(gt.hinge_angle()), "handle_angle": float(gt.handle_angle()),
-                "latched": float(gt.latched()), "grasped": float(gt.grasped()),
-                "time": float(self.hw.clock.now())}
+            return super().ground_truth(name)
+        value = getattr(gt, name)()
+        if isinstance(value, np.ndarray):
+            return value.tolist()
+        if isinstance(value, list):  # self-collision pairs
+            return [list(v) for v in value]
+        return value

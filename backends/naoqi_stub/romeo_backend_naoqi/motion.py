@@ -15,6 +15,7 @@ import math
 import threading
 from bisect import bisect_right
 from collections.abc import Callable, Sequence
+from contextlib import AbstractContextManager, nullcontext
 from dataclasses import dataclass
 
 from romeo_sdk.errors import CommandError
@@ -198,6 +199,10 @@ class MotionLayer:
                 self.lock.wait(timeout=0.5)
             return True
 
+    def world_access(self) -> AbstractContextManager[object]:
+        """The world's lock, where the world needs one (a world process serialises its own calls)."""
+        return nullcontext() if self.world.thread_safe else self.world_lock
+
     # ----------------------------------------------------------- cycle
     def step(self, dt: float) -> None:
         """One motion cycle of ``dt`` seconds: setpoints under the command lock, the world under its own,
@@ -208,18 +213,20 @@ class MotionLayer:
             for n, j in self.joints.items():
                 if self.stiffness[n] <= 0.0:
                     self.actuators[n] = self.targets[n] = self.sensors[n]
+                    self.tracks.pop(n, None)  # a limp joint does not run an interpolation, nor resume it later
                     continue
                 track = self.tracks.get(n)
                 if track is not None:
                     goal, top = track.value(t1), j.velocity
-                    if t1 >= track.end:
-                        del self.tracks[n]
                 else:
                     goal, top = self.targets[n], self.speeds[n]
                 a = self.actuators[n]
                 d = max(-top * dt, min(top * dt, goal - a))
                 self.actuators[n] = out[n] = j.clip(a + d)
-        with self.world_lock:
+                # an interpolation faster than the joint's velocity limit ends late, at its last keyframe
+                if track is not None and t1 >= track.end and abs(goal - self.actuators[n]) <= 1e-9:
+                    del self.tracks[n]
+        with self.world_access():
             sensors = self.world.cycle(out, dt)
         with self.lock:
             self.sensors = sensors  # replaced whole, never changed in place: readers need no lock

@@ -60,6 +60,7 @@ class StubServer:
         from .almotion import ALMotion
         from .alposture import ALRobotPosture
         from .alvideo import ALVideoDevice
+        from .stub_world import SERVICE, RomeoStubWorld
 
         if self.host not in LOOPBACK:
             print(f"naoqi-stub: listening on {self.host}, not loopback: any host that reaches this one can "
@@ -72,6 +73,7 @@ class StubServer:
             "ALMemory": self.memory,
             "ALVideoDevice": ALVideoDevice(self.motion, self.profile),
             "ALRobotPosture": ALRobotPosture(self.motion, self.almotion, self.profile),
+            SERVICE: RomeoStubWorld(self.motion),  # not NAOqi's: an evaluator's view of the world
         }
         self.motion.on_cycle.append(lambda: self.memory.update_joints(self.motion.sensors, self.motion.actuators))
         self.memory.update_joints(self.motion.sensors, self.motion.actuators)

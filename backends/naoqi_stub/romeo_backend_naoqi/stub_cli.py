@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import signal
 import sys
 import threading
@@ -90,4 +91,7 @@ def run(args: argparse.Namespace) -> int:
         server.stop()
         print(f"naoqi-stub: stopped ({server.disconnects} client disconnects, "
               f"{server.late_cycles} motion cycles late)", file=sys.stderr, flush=True)
-    return 0
+    # everything is closed; libqi's own threads abort the interpreter's exit ("terminate called
+    # without an active exception"), so leave without it
+    sys.stdout.flush()
+    os._exit(0)

@@ -53,6 +53,8 @@ class World(ABC):
 
     #: every joint the world serves, in the order ``getBodyNames("Body")`` lists them
     joints: dict[str, JointInfo]
+    #: whether its calls may come from several threads at once (else the stub serialises them)
+    thread_safe: bool = False
 
     @abstractmethod
     def start(self) -> None:
@@ -84,9 +86,12 @@ class World(ABC):
         """The profile camera's view now: RGB uint8 HxWx3 and depth float32 HxW (m along the
         optical axis, NaN where the sensor has none)."""
 
-    def ground_truth(self) -> dict[str, float]:
-        """What a judge may read of the world (a door's angle); the ``naoqi://`` backend never does."""
-        return {}
+    def ground_truth(self, name: str) -> object:
+        """The answer of the simulator's ``GroundTruth.<name>()`` as plain data (lists, numbers, bools),
+        for a judge; the ``naoqi://`` backend never asks. Most worlds have none."""
+        from romeo_sdk.errors import CommandError
+
+        raise CommandError(f"this world ({type(self).__name__}) keeps no ground truth")
 
 
 class KinematicWorld(World):

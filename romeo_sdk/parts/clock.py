@@ -18,6 +18,7 @@ class SupervisedClock(Clock):
         self.inner = inner
         self.tick = tick
         self.on_tick: list[Callable[[float], None]] = []
+        self._last_end: float | None = None
 
     def now(self) -> float:
         return self.inner.now()
@@ -25,7 +26,14 @@ class SupervisedClock(Clock):
     def sleep(self, dt: float) -> None:
         if dt < 0:
             raise ValueError(f"sleep: dt must be >= 0, got {dt}")
-        end = self.inner.now() + dt
+        start = self.inner.now()
+        # a control loop's sleep counts from the end of its last one when the app computed for less
+        # than a tick in between: on a wall-clock robot the loop then keeps its period instead of
+        # running at period plus compute time. In lock-step simulation no time passes between two
+        # sleeps, so this changes nothing there.
+        if self._last_end is not None and 0.0 < start - self._last_end < self.tick:
+            start = self._last_end
+        end = start + dt
         while True:
             remaining = end - self.inner.now()
             if remaining <= 1e-9:
@@ -34,3 +42,4 @@ class SupervisedClock(Clock):
             now = self.inner.now()
             for check in self.on_tick:
                 check(now)
+        self._last_end = max(end, self.inner.now()) if dt > 0 else self._last_end

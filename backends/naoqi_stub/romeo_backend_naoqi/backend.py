@@ -32,6 +32,8 @@ from .velocity import MIN_FRACTION, VelocityEmulator
 
 DEFAULT_PORT = 9559
 HOLD_GAP = 0.08  # a hand whose sensor stays this far above its closing command holds something
+HAND_STILL = 0.05  # aperture per s below which a hand has stopped closing
+IMAGE_TIMEOUT = 10.0  # s an image may take before the robot counts as lost
 SUBSCRIBER = "romeo_sdk"
 VELOCITY_WINDOW = 0.03  # s: joint speeds come from readings at least this far apart
 
@@ -67,6 +69,8 @@ class NaoqiHardware(Hardware):
         self._sensed: tuple[float, dict[str, float]] | None = None
         self._speed_ref: tuple[float, dict[str, float]] | None = None
         self._speeds: dict[str, float] = {}
+        self._hand_cmd: dict[str, float] = {}
+        self._sent = 0.0  # clock time the velocity setpoints were last sent
 
     # ----------------------------------------------------------- lifecycle
     def connect(self) -> None:
@@ -97,7 +101,7 @@ class NaoqiHardware(Hardware):
         for n in names:
             row = self._call(self.motion.getLimits, n)[0]
             self._vmax[n] = float(row[2]) if row[2] > 0 else self._hand_speed(n)
-        self._velocity = VelocityEmulator(self._vmax, self.horizon, lead=2 * self.profile.naoqi.cycle)
+        self._velocity = VelocityEmulator(self._vmax, self.horizon)
         if not self._call(self.motion.robotIsWakeUp):
             self._call(self.motion.wakeUp)
         self.clock.restart()
@@ -171,15 +175,15 @@ class NaoqiHardware(Hardware):
         self._send()
 
     def refresh(self) -> None:
-        """The held velocities' targets moved on to now (the clock calls this while it sleeps)."""
-        if self._velocity.moving:
+        """The held velocities' targets moved on to now, once a quarter of the horizon has passed since
+        they were sent (the clock calls this while it sleeps; a joint runs on its target meanwhile)."""
+        if self._velocity.moving and self.clock.now() - self._sent >= self.horizon / 4:
             self._velocity.advance(self.clock.now(), self._sensors())
             self._send()
 
     def _send(self) -> None:
-        sp = self._velocity.setpoints()
-        if sp is not None:
-            self._call(self.motion.setAngles, *sp)
+        self._sent = self.clock.now()
+        self._wait([self._async(n, q, f) for n, q, f in self._velocity.setpoints()])
 
     def _async(self, joint: str, target: float, fraction: float) -> Any:
         if self._lost:
@@ -198,16 +202,20 @@ class NaoqiHardware(Hardware):
 
     # ----------------------------------------------------------------- hands
     def command_hand(self, joint: str, fraction: float, speed: float) -> None:
+        self._hand_cmd[joint] = float(fraction)
         self._wait([self._async(joint, float(fraction), min(1.0, max(MIN_FRACTION, speed / self._vmax[joint])))])
 
     def read_hand(self, joint: str) -> float:
         return self._sensors()[joint]
 
     def hand_holding(self, joint: str) -> bool:
-        """As on a real hand: commanded closed, yet its sensor stopped short of closing."""
-        cmd = float(self._call(self.motion.getAngles, joint, False)[0])
-        got = float(self._call(self.motion.getAngles, joint, True)[0])
-        return cmd < 0.5 and got - cmd > HOLD_GAP
+        """As on a real hand: commanded closed, it stopped short of closing (still, and open by more
+        than ``HOLD_GAP`` above the command): it closed on something."""
+        cmd = self._hand_cmd.get(joint)
+        if cmd is None or cmd >= 0.5:
+            return False
+        got = self._sensors()[joint]
+        return got - cmd > HOLD_GAP and abs(self._speeds.get(joint, 0.0)) < HAND_STILL
 
     # ---------------------------------------------------------------- camera
     def camera_intrinsics(self, camera: str, resolution: str) -> CameraIntrinsics:
@@ -233,6 +241,13 @@ class NaoqiHardware(Hardware):
         except RuntimeError as e:
             self._lost = True
             raise ConnectionLostError(f"lost the connection to {self.url} ({e})") from None
+        # held velocities go on while the images come (time passes on a robot), as they would in a sleep
+        t_end = time.monotonic() + IMAGE_TIMEOUT
+        while not (fc.isFinished() and fd.isFinished()) and time.monotonic() < t_end:
+            time.sleep(self.profile.naoqi.cycle)
+            self.refresh()
+        if not (fc.isFinished() and fd.isFinished()):
+            raise ConnectionLostError(f"the robot at {self.url} sent no image within {IMAGE_TIMEOUT:.0f} s")
         color, depth = self._call(fc.value), self._call(fd.value)
         T_base_cam = self.T_base_frame(spec.frame) @ T_frame_optical(spec)
         for img in (color, depth):

@@ -1,31 +1,34 @@
-"""Which TCP clients are connected to a listening port, read from the kernel's socket tables.
+"""The stub's open sockets, read from its own file descriptors: one closing is a client gone.
 
 libqi tells a service nothing about who calls it or when a caller goes away,
-so the stub watches its own port instead: a client whose connection closes
-(killed, unplugged, exited) is seen within one poll, and its motion stopped.
+so the stub watches its own sockets instead: libqi keeps one per connected
+client and closes it when that client's connection ends (killed, unplugged,
+exited), and the stub's other sockets (the listening one, its world's pipe)
+live as long as it does. Listing ``/proc/self/fd`` costs about 0.1 ms here;
+reading the kernel's TCP table (``/proc/net/tcp``), which would also name the
+peer, cost 5-12 ms a read on this machine, a third of a core at 50 Hz.
 Linux only, as ``qi``'s wheels are.
 """
 
 from __future__ import annotations
 
-from pathlib import Path
+import os
 
-ESTABLISHED = "01"
+FD_DIR = "/proc/self/fd"
 
 
-def connected_peers(port: int) -> set[str]:
-    """``remote-address:port`` of every established TCP connection to local ``port`` (IPv4 and IPv6)."""
-    peers: set[str] = set()
-    for table in ("/proc/net/tcp", "/proc/net/tcp6"):
+def open_sockets() -> set[str]:
+    """The ``socket:[inode]`` of every socket this process holds open."""
+    out: set[str] = set()
+    try:
+        fds = os.listdir(FD_DIR)
+    except OSError:
+        return out
+    for fd in fds:
         try:
-            lines = Path(table).read_text().splitlines()[1:]
-        except OSError:
+            link = os.readlink(f"{FD_DIR}/{fd}")
+        except OSError:  # closed while listed
             continue
-        for line in lines:
-            f = line.split()
-            if len(f) < 4 or f[3] != ESTABLISHED:
-                continue
-            local, remote = f[1], f[2]
-            if int(local.rsplit(":", 1)[1], 16) == port:
-                peers.add(remote)
-    return peers
+        if link.startswith("socket:"):
+            out.add(link)
+    return out

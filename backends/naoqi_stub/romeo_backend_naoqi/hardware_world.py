@@ -1,10 +1,9 @@
 """A world made of any SDK backend's ``Hardware``: the PyBullet door scene behind the NAOqi protocol.
 
-The stub's motion layer sends position setpoints once per cycle; a ``Hardware``
-takes joint velocities. Each cycle this world commands the velocity that
-carries a joint along its setpoint path (the setpoints' rate), plus a pull
-toward the last setpoint that removes what the servo lagged, so a joint
-follows NAOqi's interpolation and stops where its setpoint stops.
+The stub's motion layer sends position setpoints once per cycle, as a robot's
+DCM does to its motor boards; here each becomes the ``Hardware``'s position
+command, so a joint is servoed on its setpoint path and held at its last
+setpoint, against whatever load.
 """
 
 from __future__ import annotations
@@ -20,8 +19,6 @@ from romeo_sdk.model import KinematicModel
 from romeo_sdk.profiles.profile import RobotProfile
 
 from .world import World, profile_joints
-
-CATCH_UP = 0.05  # s: the time constant over which a joint closes the gap to its setpoint
 
 
 class HardwareWorld(World):
@@ -46,12 +43,10 @@ class HardwareWorld(World):
         self.joints = profile_joints(profile, model, names)
         self.profile = profile
         self._arm_joints = tuple(n for n, j in self.joints.items() if not j.hand)
-        self._last: dict[str, float] = {}
         self._hand_cmd: dict[str, float] = {}
 
     def start(self) -> None:
         self.hw.connect()
-        self._last = self.read_sensors()
 
     def close(self) -> None:
         self.hw.disconnect()
@@ -65,20 +60,15 @@ class HardwareWorld(World):
         return out
 
     def write_actuators(self, values: Mapping[str, float], dt: float) -> None:
-        q = self.hw.read_joints(self._arm_joints)
-        measured = dict(zip(q.names, q.position, strict=True))
-        v = np.zeros(len(self._arm_joints))
-        for i, n in enumerate(self._arm_joints):
-            if n not in values:  # limp: held (see the class docstring)
-                self._last.pop(n, None)
-                continue
-            a = float(values[n])
-            prev = self._last.get(n, measured[n])
-            vel = (a - prev) / dt + (prev - measured[n]) / max(CATCH_UP, dt)
-            lim = self.joints[n].velocity
-            v[i] = min(lim, max(-lim, vel))
-            self._last[n] = a
-        self.hw.command_velocities(self._arm_joints, v)
+        stiff = [n for n in self._arm_joints if n in values]
+        limp = [n for n in self._arm_joints if n not in values]
+        if stiff:
+            # a position servo anchored at each setpoint: it holds a joint against a load (the arm's
+            # weight on a held lever) where a velocity servo re-anchored at the joint would let it creep
+            self.hw.command_positions(stiff, np.array([float(values[n]) for n in stiff]),
+                                      np.array([self.joints[n].velocity for n in stiff]))
+        if limp:  # held where they are (see the class docstring)
+            self.hw.command_velocities(limp, np.zeros(len(limp)))
         for n, j in self.joints.items():
             if j.hand and n in values and self._hand_cmd.get(n) != values[n]:
                 self._hand_cmd[n] = float(values[n])

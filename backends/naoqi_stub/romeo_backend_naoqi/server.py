@@ -4,9 +4,10 @@ over a ``World``, with the motion cycle in real time and the robot's side of saf
 Safety here does not trust the client: every target is clipped to the joint's
 limits and every speed to its velocity limit (``MotionLayer``), and a client
 whose connection closes has the motion in progress stopped within one watch
-period. The protocol gives a service no caller identity, so a disconnect stops
-every joint's motion, not only the lost client's: the next command of a client
-still connected starts it again.
+period (a socket of the stub's closing, ``connections.py``). The protocol gives
+a service no caller identity, so a disconnect stops every joint's motion, not
+only the lost client's: the next command of a client still connected starts
+it again.
 """
 
 from __future__ import annotations
@@ -20,11 +21,11 @@ from romeo_sdk.errors import CommandError
 from romeo_sdk.model import KinematicModel
 from romeo_sdk.profiles.profile import RobotProfile
 
-from .connections import connected_peers
+from .connections import open_sockets
 from .motion import MotionLayer
 from .world import World
 
-WATCH_PERIOD = 0.02  # s between looks at the port's connections
+WATCH_PERIOD = 0.02  # s between looks at the stub's sockets
 MAX_CATCH_UP = 50  # cycles the motion thread may run late (a frame's render) before world time falls behind
 LOOPBACK = ("127.0.0.1", "::1", "localhost")
 
@@ -110,13 +111,14 @@ class StubServer:
             nxt += n * period
 
     def _watch_loop(self) -> None:
-        peers = connected_peers(self.port)
+        """A socket of the stub's that closes is a client's connection ending: its motion stops."""
+        known = open_sockets()
         while not self._stop.wait(WATCH_PERIOD):
-            now = connected_peers(self.port)
-            if peers - now:
-                self.disconnects += len(peers - now)
+            now = open_sockets()
+            if known - now:
+                self.disconnects += len(known - now)
                 self.motion.stop()
-            peers = now
+            known = now
 
     def stop(self) -> None:
         self._stop.set()

@@ -1,29 +1,33 @@
-"""Joint velocity over NAOqi, which has none: a target moving just ahead of the commanded integral.
+"""Joint velocity over NAOqi, which has none: for each moving joint, a target a short horizon ahead, at
+its own speed.
 
-Each moving joint keeps a reference, the integral of its commanded velocity
-over wall time. Each refresh sends one ``setAngles`` for all of them: targets
-``lead`` seconds of motion ahead of their references, at a speed fraction a
-little above the fastest joint's share of its limit, so that every joint can
-make up a refresh that came late. Every target stays within ``|v| horizon`` of
-the joint's measured angle: a joint that is blocked cannot wind up a lead, and
-a client that stops refreshing (hung, killed, unplugged) leaves each joint at
-most ``|v| horizon`` to go, after which it stops. The 2017 code aimed each
-joint at its limit at ``|v| / v_max``, which sent a lost client's arm there.
+Each joint ``j`` commanded ``v`` gets ``setAngles(j, ref + v h, |v| / v_max)``,
+refreshed every robot cycle: NAOqi moves a joint toward its target at the
+speed fraction given, so the joint runs at exactly ``|v|`` while the target
+stays ahead of it, and ``ref``, the integral of the commanded velocity over
+wall time, keeps the targets on the commanded path. One call per joint, each
+with its own fraction: one fraction shared by all moving joints would move
+each at its own share of that fraction, off the commanded direction, and
+through a held handle the arm would fight itself.
+
+Every target stays within ``|v| h`` of the joint's measured angle: a blocked
+joint cannot wind up a lead, and a client that stops refreshing (hung, killed,
+unplugged) leaves each joint at most ``|v| h`` to go, after which it stops. The
+2017 code aimed each joint at its limit instead, where a lost client's arm went.
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 
-CATCH_UP = 1.5  # the speed fraction over the fastest joint's: room to make up a late refresh
 MIN_FRACTION = 1e-3  # setAngles takes a fraction in (0, 1]
 MIN_BAND = 0.002  # rad a target may stray from the measured angle, at the least
 
 
 class VelocityEmulator:
-    def __init__(self, vmax: Mapping[str, float], horizon: float, lead: float) -> None:
+    def __init__(self, vmax: Mapping[str, float], horizon: float) -> None:
         self.vmax = dict(vmax)
-        self.horizon, self.lead = horizon, min(lead, horizon)
+        self.horizon = horizon
         self.ref: dict[str, float] = {}
         self.held: dict[str, float] = {}
         self.sensors: dict[str, float] = {}
@@ -60,19 +64,15 @@ class VelocityEmulator:
                 del self.held[n]
                 self._stopping.add(n)
 
-    def setpoints(self) -> tuple[list[str], list[float], float] | None:
-        """The ``setAngles`` that keeps every moving joint going (and stops the ones just stopped)."""
-        if not self.moving:
-            return None
-        names = [*self.held, *sorted(self._stopping)]
-        targets = []
-        for n in names:
-            v = self.held.get(n, 0.0)
+    def setpoints(self) -> list[tuple[str, float, float]]:
+        """``(joint, target, fraction)`` for each ``setAngles`` that keeps a moving joint going (or
+        stops one just stopped, at its reference, at full speed)."""
+        out = []
+        for n, v in self.held.items():
             lo, hi = self._band(n, v)
-            targets.append(min(hi, max(lo, self.ref[n] + v * self.lead)))
-        share = max((abs(v) / self.vmax[n] for n, v in self.held.items()), default=0.0)
-        fraction = min(1.0, max(MIN_FRACTION, CATCH_UP * share)) if self.held else 1.0
-        for n in self._stopping:  # held at their reference from now on: nothing more to send
-            del self.ref[n]
+            out.append((n, min(hi, max(lo, self.ref[n] + v * self.horizon)),
+                        min(1.0, max(MIN_FRACTION, abs(v) / self.vmax[n]))))
+        for n in sorted(self._stopping):  # held at their reference from now on: nothing more to send
+            out.append((n, self.ref.pop(n), 1.0))
         self._stopping.clear()
-        return names, targets, fraction
+        return out

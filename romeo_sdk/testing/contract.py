@@ -45,22 +45,43 @@ __all__ = [
 ]
 
 RATE_TOL = 0.10  # relative error allowed on the commanded rate
-WALL_CLOCK_TOL = 0.01  # s a wall-clock robot's stamps may stray: a frame's transfer, a sleep's overshoot
+WALL_CLOCK_TOL = 0.01  # s a wall-clock robot's instants may stray: a call's round trip, a sleep's overshoot
 
 
-def time_tol(robot: Robot) -> float:
-    """How far two instants the contract expects equal may differ: 0 on a lock-step clock (a simulator's
-    or a replay's, which lands on exact instants), a few milliseconds on a wall-clock robot."""
-    return 0.0 if robot.hardware.clock_step is not None else WALL_CLOCK_TOL
+def lock_step(robot: Robot) -> bool:
+    """A simulator's or a replay's clock (``clock_step`` set): instants are exact, and so is every reading
+    taken at them. On a wall-clock robot each reading lands a few milliseconds off its instant."""
+    return robot.hardware.clock_step is not None
 
 
 def approx_time(robot: Robot, expected: float, exact: float | None = None):
     """``expected`` exactly (to ``exact``, or pytest's default) on a lock-step clock, within
     ``WALL_CLOCK_TOL`` on a wall clock."""
-    tol = time_tol(robot)
-    if tol == 0.0:
+    if lock_step(robot):
         return pytest.approx(expected) if exact is None else pytest.approx(expected, abs=exact)
-    return pytest.approx(expected, abs=tol)
+    return pytest.approx(expected, abs=WALL_CLOCK_TOL)
+
+
+def rate_span(robot: Robot) -> float:
+    """How long a speed must be measured over: an instant on a lock-step clock; on a wall clock, long
+    enough that ``WALL_CLOCK_TOL`` of jitter is half of ``RATE_TOL`` of it (the rest is the joint's)."""
+    return 0.0 if lock_step(robot) else 2 * WALL_CLOCK_TOL / RATE_TOL
+
+
+def measured_velocity(robot: Robot, arm, i: int, v=None, tick: float = 0.01) -> float:
+    """Joint ``i``'s reported velocity: one reading on a lock-step clock; on a wall clock the mean of
+    the readings over ``rate_span`` (still commanding ``v``, if given), as a joint's speed is a
+    difference of readings whose instants jitter."""
+    span = rate_span(robot)
+    if span == 0.0:
+        return float(arm.velocities()[i])
+    readings = []
+    for _ in range(round(span / tick)):
+        if v is not None:
+            arm.command_velocities(v)
+        robot.clock.sleep(tick)
+        readings.append(float(arm.velocities()[i]))
+    return float(np.mean(readings))
 
 
 def feed(arm, clock, v, seconds: float, tick: float = 0.01):
@@ -100,15 +121,31 @@ def test_frame_shapes_dtypes_and_intrinsics(robot, resolution):
     assert valid.min() >= k.min_range and valid.max() <= k.max_range
     assert f.T_base_camera.shape == (4, 4)
     np.testing.assert_allclose(f.T_base_camera[:3, :3] @ f.T_base_camera[:3, :3].T, np.eye(3), atol=1e-6)
-    assert f.stamp == approx_time(robot, robot.clock.now())
+    if lock_step(robot):
+        assert f.stamp == pytest.approx(robot.clock.now())
+    else:  # a frame takes its transfer's time: stamped within the read, give or take WALL_CLOCK_TOL
+        t0 = robot.clock.now()
+        g = cam.read()
+        assert t0 - WALL_CLOCK_TOL <= g.stamp <= robot.clock.now() + WALL_CLOCK_TOL
 
 
 def test_frame_ids_increase_and_stamps_follow_the_clock(robot):
+    clock = robot.clock
+    t0 = clock.now()
     a = robot.camera.read()
-    robot.clock.sleep(0.1)
+    t1 = clock.now()
+    clock.sleep(0.1)
+    t2 = clock.now()
     b = robot.camera.read()
+    t3 = clock.now()
     assert b.frame_id > a.frame_id
-    assert b.stamp - a.stamp == approx_time(robot, 0.1, exact=1e-9)
+    if lock_step(robot):
+        assert b.stamp - a.stamp == pytest.approx(0.1, abs=1e-9)
+    else:  # each frame stamped within its read (which takes its transfer's time), 0.1 s of sleep apart
+        tol = WALL_CLOCK_TOL
+        assert t0 - tol <= a.stamp <= t1 + tol and t2 - tol <= b.stamp <= t3 + tol
+        assert t2 - t1 == pytest.approx(0.1, abs=tol)
+        assert 0.1 - tol <= b.stamp - a.stamp <= 0.1 + (t1 - t0) + (t3 - t2) + tol
 
 
 def test_unknown_resolution_is_a_clear_error(robot):
@@ -134,7 +171,7 @@ def test_velocity_moves_joint_at_commanded_rate(robot):
         assert np.sign(q2 - q0) == np.sign(v), joint
         rate = (q2 - q1) / (t2 - t1)
         assert rate == pytest.approx(v, rel=RATE_TOL), joint
-        assert arm.velocities()[i] == pytest.approx(v, rel=0.2), joint
+        assert measured_velocity(robot, arm, i, cmd) == pytest.approx(v, rel=0.2), joint
         arm.stop()
         clock.sleep(0.1)
 
@@ -146,12 +183,20 @@ def test_limits_never_exceeded_even_when_asked_for_more(robot):
     cmd = np.zeros(len(arm.joint_names))
     cmd[i] = 50.0  # far past the velocity limit, toward the upper position limit
     peak_v, peak_q = 0.0, -np.inf
+    span = rate_span(robot)  # on a wall clock, the speed over this span of readings (see rate_span)
+    seen: list[tuple[float, float]] = []
     for _ in range(300):
         applied = arm.command_velocities(cmd)
         assert np.all(np.abs(applied) <= lim.velocity + 1e-12)
         clock.sleep(0.01)
         peak_q = max(peak_q, arm.positions()[i])
-        peak_v = max(peak_v, abs(arm.velocities()[i]))
+        if span == 0.0:
+            peak_v = max(peak_v, abs(arm.velocities()[i]))
+            continue
+        seen.append((clock.now(), arm.positions()[i]))
+        old = [(t, q) for t, q in seen if seen[-1][0] - t >= span]
+        if old:
+            peak_v = max(peak_v, abs(seen[-1][1] - old[-1][1]) / (seen[-1][0] - old[-1][0]))
     urdf_upper = robot.model.joints[probe].upper
     assert peak_q <= lim.upper[i] + 0.005 < urdf_upper
     assert peak_v <= lim.velocity[i] * 1.1
@@ -165,14 +210,18 @@ def test_stop_takes_effect_within_one_tick(robot):
     cmd = np.zeros(len(arm.joint_names))
     cmd[i] = 0.5
     feed(arm, clock, cmd, 0.3)
-    assert abs(arm.velocities()[i]) > 0.4
+    assert abs(measured_velocity(robot, arm, i, cmd)) > 0.4
     arm.stop()
     arm.stop()  # idempotent
-    clock.sleep(robot.profile.control.tick)
-    assert abs(arm.velocities()[i]) < 0.05
+    if lock_step(robot):
+        clock.sleep(robot.profile.control.tick)
+        assert abs(arm.velocities()[i]) < 0.05
+    else:  # the stop travels to the robot: one tick and WALL_CLOCK_TOL, then the joint holds (below)
+        clock.sleep(robot.profile.control.tick + WALL_CLOCK_TOL)
     q = arm.positions()[i]
     clock.sleep(0.3)
     assert arm.positions()[i] == pytest.approx(q, abs=0.005)
+    assert abs(arm.velocities()[i]) < 0.05
 
 
 def test_watchdog_zeroes_velocity_when_commands_stop(robot):

@@ -1,16 +1,20 @@
 """The ``naoqi://HOST:PORT`` backend: a ``Hardware`` over libqi that uses only documented NAOqi 2.x calls,
 so it drives a real ROMEO (or Pepper) as it drives ``romeo naoqi-stub``.
 
-NAOqi has no joint-velocity API. A velocity ``v`` becomes a moving target a
-short horizon ahead of the joint's command, ``setAngles(j, q_cmd + v h,
-|v| / v_max)``, refreshed every control tick: the joint runs at ``|v|`` toward
-a target that keeps moving, and a client that drops out leaves each joint at
-most ``|v| h`` to go (the 2017 code aimed at the joint's limit instead, where
-a lost client's arm then went). ``h`` is the profile's ``naoqi.velocity_horizon``.
+NAOqi has no joint-velocity API. A velocity ``v`` becomes, for each joint, a
+target two robot cycles ahead on the commanded path at the joint's own speed
+fraction, ``setAngles(j, ref + v lead, |v| / v_max)``, moved on at each command
+and each cycle the app sleeps (``velocity.py``): the joint runs at ``|v|``
+while the app keeps its period, waits where the app left it when the app is
+late, and stops within ``|v| lead`` of where it was when a client drops out
+(the 2017 code aimed at the joint's limit instead, where a lost client's arm
+then went). No target strays more than ``|v|`` times the profile's
+``naoqi.velocity_horizon`` from the joint.
 """
 
 from __future__ import annotations
 
+import socket
 import time
 from collections.abc import Sequence
 from contextlib import AbstractContextManager
@@ -24,6 +28,7 @@ from romeo_sdk.hardware import Backend as _Backend
 from romeo_sdk.hardware import BackendOptions, BackendURI, Hardware, Simulation
 from romeo_sdk.interfaces.camera import CameraIntrinsics, RGBDFrame
 from romeo_sdk.interfaces.joints import JointState
+from romeo_sdk.parts.arm import margined_limits
 from romeo_sdk.parts.camera import T_frame_optical, intrinsics_for
 from romeo_sdk.wall_clock import WallClock, checked_duration
 
@@ -36,6 +41,23 @@ HAND_STILL = 0.05  # aperture per s below which a hand has stopped closing
 IMAGE_TIMEOUT = 10.0  # s an image may take before the robot counts as lost
 SUBSCRIBER = "romeo_sdk"
 VELOCITY_WINDOW = 0.03  # s: joint speeds come from readings at least this far apart
+VELOCITY_LEAD_CYCLES = 2  # a velocity's target leads its reference by this many robot cycles
+STALE_WINDOW = 3 * VELOCITY_WINDOW  # s: readings further apart than this give no speed
+PROBE_TIMEOUT = 5.0  # s a robot's port may take to accept a TCP connection
+
+
+def unreachable(host: str, port: int, timeout: float = PROBE_TIMEOUT) -> str | None:
+    """Why nothing accepts a TCP connection at ``host:port``, or None if something does.
+
+    Asked with a plain socket before libqi connects: once pinocchio's libraries are loaded (romeo_sdk
+    loads them), libqi's own connect-failure path hangs or crashes the process (its boost 1.83 and
+    theirs, 1.89, share asio's and locale's process-unique symbols), so it must never be taken.
+    """
+    try:
+        with socket.create_connection((host, port), timeout=timeout):
+            return None
+    except OSError as e:
+        return e.strerror or type(e).__name__
 
 
 def parse_target(target: str) -> tuple[str, int]:
@@ -79,6 +101,11 @@ class NaoqiHardware(Hardware):
         from . import quiet_qi
 
         quiet_qi()
+        why = unreachable(self.host, self.port)
+        if why is not None:
+            raise BackendUnavailableError(
+                f"no NAOqi robot answers at {self.url} ({why}); start one with "
+                f"`romeo naoqi-stub --listen {self.url}`, or check the robot's address")
         self.session = qi.Session()
         try:
             self.session.connect(self.url)
@@ -101,7 +128,12 @@ class NaoqiHardware(Hardware):
         for n in names:
             row = self._call(self.motion.getLimits, n)[0]
             self._vmax[n] = float(row[2]) if row[2] > 0 else self._hand_speed(n)
-        self._velocity = VelocityEmulator(self._vmax, self.horizon)
+        self._velocity = VelocityEmulator(self._vmax, self.horizon,
+                                          lead=VELOCITY_LEAD_CYCLES * self.profile.naoqi.cycle)
+        # a velocity's target runs ahead of the joint: left unclipped, a client that hangs near a limit would send
+        # the joint through the safety layer's margin, into the robot's own limit
+        lim = margined_limits(self.model, tuple(names), self.profile.control)
+        self._bounds = {n: (float(lo), float(hi)) for n, lo, hi in zip(names, lim.lower, lim.upper, strict=True)}
         if not self._call(self.motion.robotIsWakeUp):
             self._call(self.motion.wakeUp)
         self.clock.restart()
@@ -151,10 +183,16 @@ class NaoqiHardware(Hardware):
         if self._sensed is None or now - self._sensed[0] >= self.profile.naoqi.cycle:
             q = self._call(self.motion.getAngles, list(self._joints), True)
             self._sensed = (now, dict(zip(self._joints, (float(x) for x in q), strict=True)))
-            # NAOqi reports no joint speed: the difference over the last VELOCITY_WINDOW (or more)
-            if self._speed_ref is None:
+            # NAOqi reports no joint speed: the difference over the last VELOCITY_WINDOW (or a little more).
+            # After an idle gap the difference would be the gap's average, not the speed now: read again
+            # one window later instead
+            if self._speed_ref is None or now - self._speed_ref[0] > STALE_WINDOW:
                 self._speed_ref = self._sensed
-            elif now - self._speed_ref[0] >= VELOCITY_WINDOW:
+                time.sleep(VELOCITY_WINDOW)
+                now = self.clock.now()
+                q = self._call(self.motion.getAngles, list(self._joints), True)
+                self._sensed = (now, dict(zip(self._joints, (float(x) for x in q), strict=True)))
+            if now - self._speed_ref[0] >= VELOCITY_WINDOW:
                 t0, q0 = self._speed_ref
                 self._speeds = {n: (v - q0[n]) / (now - t0) for n, v in self._sensed[1].items()}
                 self._speed_ref = self._sensed
@@ -175,15 +213,16 @@ class NaoqiHardware(Hardware):
         self._send()
 
     def refresh(self) -> None:
-        """The held velocities' targets moved on to now, once a quarter of the horizon has passed since
-        they were sent (the clock calls this while it sleeps; a joint runs on its target meanwhile)."""
-        if self._velocity.moving and self.clock.now() - self._sent >= self.horizon / 4:
+        """The held velocities' targets moved on to now, where half a robot cycle has passed since they
+        were sent (the clock calls this while the app sleeps)."""
+        if self._velocity.moving and self.clock.now() - self._sent >= self.profile.naoqi.cycle / 2:
             self._velocity.advance(self.clock.now(), self._sensors())
             self._send()
 
     def _send(self) -> None:
         self._sent = self.clock.now()
-        self._wait([self._async(n, q, f) for n, q, f in self._velocity.setpoints()])
+        self._wait([self._async(n, min(self._bounds[n][1], max(self._bounds[n][0], q)), f)
+                    for n, q, f in self._velocity.setpoints()])
 
     def _async(self, joint: str, target: float, fraction: float) -> Any:
         if self._lost:
@@ -264,7 +303,7 @@ class _HeldVelocityClock(WallClock):
     """Wall time; while it passes, held velocities' targets move on once per robot cycle.
 
     Time passes for an app only inside ``sleep``, so an app that hangs, or
-    dies, stops refreshing, and every moving joint stops within the horizon.
+    dies, stops refreshing, and every moving joint stops within its lead.
     """
 
     def __init__(self, hw: NaoqiHardware) -> None:
@@ -277,8 +316,8 @@ class _HeldVelocityClock(WallClock):
             left = end - self.now()
             if left <= 0:
                 return
+            self._hw.refresh()  # before each cycle of sleep: the targets cover it, and the app's next tick
             time.sleep(min(left, self._hw.profile.naoqi.cycle))
-            self._hw.refresh()
 
 
 class Backend(_Backend):

@@ -44,6 +44,7 @@ class HardwareWorld(World):
         self.profile = profile
         self._arm_joints = tuple(n for n, j in self.joints.items() if not j.hand)
         self._hand_cmd: dict[str, float] = {}
+        self._sent: dict[str, float] = {}  # the position setpoint each stiff joint's motor holds
 
     def start(self) -> None:
         self.hw.connect()
@@ -60,8 +61,12 @@ class HardwareWorld(World):
         return out
 
     def write_actuators(self, values: Mapping[str, float], dt: float) -> None:
-        stiff = [n for n in self._arm_joints if n in values]
-        limp = [n for n in self._arm_joints if n not in values]
+        # only setpoints that changed: a motor keeps its last command, and each one costs a call
+        stiff = [n for n in self._arm_joints if n in values and self._sent.get(n) != values[n]]
+        limp = [n for n in self._arm_joints if n not in values and n in self._sent]
+        self._sent.update((n, values[n]) for n in stiff)
+        for n in limp:
+            del self._sent[n]
         if stiff:
             # a position servo anchored at each setpoint: it holds a joint against a load (the arm's
             # weight on a held lever) where a velocity servo re-anchored at the joint would let it creep

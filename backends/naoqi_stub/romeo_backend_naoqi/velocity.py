@@ -1,19 +1,23 @@
-"""Joint velocity over NAOqi, which has none: for each moving joint, a target a short horizon ahead, at
-its own speed.
+"""Joint velocity over NAOqi, which has none: for each moving joint, a target just ahead, at its own speed.
 
-Each joint ``j`` commanded ``v`` gets ``setAngles(j, ref + v h, |v| / v_max)``,
-refreshed every robot cycle: NAOqi moves a joint toward its target at the
-speed fraction given, so the joint runs at exactly ``|v|`` while the target
-stays ahead of it, and ``ref``, the integral of the commanded velocity over
-wall time, keeps the targets on the commanded path. One call per joint, each
-with its own fraction: one fraction shared by all moving joints would move
-each at its own share of that fraction, off the commanded direction, and
-through a held handle the arm would fight itself.
+Each joint ``j`` commanded ``v`` gets ``setAngles(j, ref + v lead, |v| / v_max)``:
+NAOqi moves a joint toward its target at the speed fraction given, so the
+joint runs at exactly ``|v|`` until it gets there, ``lead`` seconds later. The
+reference ``ref`` is the integral of the commanded velocity, over the time the
+app was there to refresh it: each refresh moves it on by what elapsed since the
+last, but by ``lead`` at most. So an app that keeps its control period moves
+the arm continuously at ``v``, and an app that computed for longer than
+``lead`` between two ticks finds the arm waiting where it said, not run on:
+each tick of the app moves the arm by about one tick of motion, as in the
+lock-step simulation it was tuned in, whatever the tick took. One call per
+joint, each with its own fraction: one fraction shared by all would move each
+joint at its own share of it, off the commanded direction, and through a held
+handle the arm would fight itself.
 
-Every target stays within ``|v| h`` of the joint's measured angle: a blocked
-joint cannot wind up a lead, and a client that stops refreshing (hung, killed,
-unplugged) leaves each joint at most ``|v| h`` to go, after which it stops. The
-2017 code aimed each joint at its limit instead, where a lost client's arm went.
+A client that stops refreshing (hung, killed, unplugged) leaves each joint at
+most ``|v| lead`` to go. Every target also stays within ``|v| horizon`` of the
+joint's measured angle, so a blocked joint cannot wind up a lead. The 2017
+code aimed each joint at its limit instead, where a lost client's arm went.
 """
 
 from __future__ import annotations
@@ -25,9 +29,9 @@ MIN_BAND = 0.002  # rad a target may stray from the measured angle, at the least
 
 
 class VelocityEmulator:
-    def __init__(self, vmax: Mapping[str, float], horizon: float) -> None:
+    def __init__(self, vmax: Mapping[str, float], horizon: float, lead: float) -> None:
         self.vmax = dict(vmax)
-        self.horizon = horizon
+        self.horizon, self.lead = horizon, min(lead, horizon)
         self.ref: dict[str, float] = {}
         self.held: dict[str, float] = {}
         self.sensors: dict[str, float] = {}
@@ -43,8 +47,9 @@ class VelocityEmulator:
         return self.sensors[n] - b, self.sensors[n] + b
 
     def advance(self, now: float, sensors: Mapping[str, float]) -> None:
-        """Integrate the held velocities up to ``now``."""
-        dt = 0.0 if self._t is None else max(0.0, now - self._t)
+        """Integrate the held velocities up to ``now``: what elapsed since the last call, ``lead`` at most
+        (the joints ran that far and waited)."""
+        dt = 0.0 if self._t is None else min(self.lead, max(0.0, now - self._t))
         self._t = now
         self.sensors = dict(sensors)
         for n, v in self.held.items():
@@ -70,7 +75,7 @@ class VelocityEmulator:
         out = []
         for n, v in self.held.items():
             lo, hi = self._band(n, v)
-            out.append((n, min(hi, max(lo, self.ref[n] + v * self.horizon)),
+            out.append((n, min(hi, max(lo, self.ref[n] + v * self.lead)),
                         min(1.0, max(MIN_FRACTION, abs(v) / self.vmax[n]))))
         for n in sorted(self._stopping):  # held at their reference from now on: nothing more to send
             out.append((n, self.ref.pop(n), 1.0))

@@ -24,6 +24,15 @@ READY_MARK = "listening on "
 START_TIMEOUT = 120.0  # s: a first PyBullet world loads meshes
 
 
+def _die_with_parent() -> None:
+    """In the child, before it runs: SIGTERM when the process that started it dies, however it dies
+    (an evaluation's worker killed mid-episode must not leave its stub serving)."""
+    import ctypes
+
+    PR_SET_PDEATHSIG = 1
+    ctypes.CDLL("libc.so.6", use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
+
+
 def free_port() -> int:
     """A TCP port free on 127.0.0.1 now (the OS picks it)."""
     with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
@@ -47,7 +56,7 @@ class StubProcess:
     def start(self) -> StubProcess:
         cmd = [sys.executable, "-m", "romeo_sdk.cli.main", "naoqi-stub", *self.args]
         self.proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                                     env={**os.environ, "PYTHONUNBUFFERED": "1"})
+                                     env={**os.environ, "PYTHONUNBUFFERED": "1"}, preexec_fn=_die_with_parent)
         threading.Thread(target=self._drain_stderr, daemon=True).start()
         deadline = time.monotonic() + self.timeout
         assert self.proc.stdout is not None

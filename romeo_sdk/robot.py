@@ -5,7 +5,7 @@ from __future__ import annotations
 from types import TracebackType
 from typing import TypeVar
 
-from romeo_sdk.errors import RomeoError
+from romeo_sdk.errors import ConnectionLostError, RomeoError
 from romeo_sdk.events import EventSink, NullEventSink
 from romeo_sdk.hardware import BackendOptions, BackendURI, Hardware
 from romeo_sdk.interfaces.ground_truth import GroundTruth
@@ -65,6 +65,10 @@ class Robot:
             return
         try:
             self.stop()
+        except ConnectionLostError:
+            # nothing reaches a robot that is gone: its own side stops the arm (a lost client's
+            # commands run out there), and the error that lost it has been raised already
+            pass
         finally:
             self._connected = False
             self._hw.disconnect()

@@ -161,5 +161,6 @@ def test_an_episode_runs_the_app_with_the_settings_it_was_given(monkeypatch):
             seen["speed"] = config.pull.speed
 
     monkeypatch.setattr("apps.door_opening.app.DoorOpeningApp", App)
-    door_eval._app(SimpleNamespace(profile=SimpleNamespace(name="romeo")), "ours", None, {"pull.speed": 0.123})
+    door_eval._app(SimpleNamespace(profile=SimpleNamespace(name="romeo")), "ours", None, {"pull.speed": 0.123},
+                   gt=None)
     assert seen["speed"] == 0.123

@@ -25,10 +25,19 @@ def test_unknown_backend_lists_installed_ones():
     assert "gazebo" in str(e.value) and "pybullet" in str(e.value)
 
 
-@pytest.mark.parametrize("uri", ["naoqi://127.0.0.1:9559"])
-def test_registered_placeholders_say_not_implemented(uri):
+def test_registered_placeholders_say_not_implemented(monkeypatch):
+    """A backend registered before it works (``available = False``) is refused by name, saying so."""
+    from romeo_sdk.hardware import Backend
+
+    class Placeholder(Backend):
+        name, description, available = "future", "a robot to come", False
+
+        def create(self, uri, options):
+            raise AssertionError("a placeholder is never created")
+
+    monkeypatch.setattr("romeo_sdk.registry.load_backend", lambda name: Placeholder())
     with pytest.raises(BackendUnavailableError, match="not implemented yet"):
-        open_robot(uri)
+        open_robot("future://127.0.0.1:9559")
 
 
 @pytest.mark.parametrize("uri,scheme,target,query", [

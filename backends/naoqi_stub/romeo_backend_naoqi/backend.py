@@ -44,6 +44,7 @@ VELOCITY_WINDOW = 0.03  # s: joint speeds come from readings at least this far a
 VELOCITY_LEAD_CYCLES = 2  # a velocity's target leads its reference by this many robot cycles
 STALE_WINDOW = 3 * VELOCITY_WINDOW  # s: readings further apart than this give no speed
 PROBE_TIMEOUT = 5.0  # s a robot's port may take to accept a TCP connection
+PROBE_SETTLE = 0.1  # s waited after the probe (several of the stub's 20 ms looks at its sockets)
 
 
 def unreachable(host: str, port: int, timeout: float = PROBE_TIMEOUT) -> str | None:
@@ -106,6 +107,9 @@ class NaoqiHardware(Hardware):
             raise BackendUnavailableError(
                 f"no NAOqi robot answers at {self.url} ({why}); start one with "
                 f"`romeo naoqi-stub --listen {self.url}`, or check the robot's address")
+        # a robot that watches its connections (the stub) may take the probe's closing for a client
+        # gone, and stop what moves: let that happen before this client moves anything
+        time.sleep(PROBE_SETTLE)
         self.session = qi.Session()
         try:
             self.session.connect(self.url)

@@ -26,6 +26,9 @@ OPEN_HINGE = 0.35
 CLOSED_HINGE = 0.05
 REST_TOLERANCE = 0.05
 LIMIT_TOLERANCE = 0.005  # rad past the URDF limit (PyBullet's limits are soft) that counts as a violation
+# control ticks between two self-collision checks; a check costs a simulator ~50 ms, which on a world
+# served in real time (a NAOqi stub) is 50 ms its physics does not step, so there it is rarer
+COLLISION_EVERY, COLLISION_EVERY_SERVED = 10, 100
 
 
 def door_drawn(seed: int, index: int, mesh_dirs: list[str]):
@@ -44,11 +47,11 @@ def door_for(seed: int, index: int, mesh_dirs: list[str]):
 
 
 class _Monitor:
-    """Every control tick: joint limits of every arm (the app may use either); every 10th: self-collision
-    pairs (ground truth, evaluator only)."""
+    """Every control tick: joint limits of every arm (the app may use either); every ``every``-th:
+    self-collision pairs (ground truth, evaluator only)."""
 
-    def __init__(self, robot, gt) -> None:
-        self.robot, self.gt = robot, gt
+    def __init__(self, robot, gt, every: int = COLLISION_EVERY) -> None:
+        self.robot, self.gt, self.every = robot, gt, every
         self.names = list(dict.fromkeys(n for arm in robot.arms.values() for n in arm.joint_names))
         j = robot.model.joints
         self.lower = np.array([j[n].lower for n in self.names])
@@ -63,7 +66,7 @@ class _Monitor:
         bad = (q < self.lower - LIMIT_TOLERANCE) | (q > self.upper + LIMIT_TOLERANCE)
         if bad.any() and len(self.violations) < 20:
             self.violations += [f"{n} {q[i]:+.3f} at t={now:.2f}" for i, n in enumerate(self.names) if bad[i]]
-        if self.ticks % 10 == 0 and len(self.collisions) < 20:
+        if self.ticks % self.every == 0 and len(self.collisions) < 20:
             self.collisions += [f"{a}-{b} at t={now:.2f}" for a, b in self.gt.self_collisions()]
 
 
@@ -106,7 +109,7 @@ def run_episode(seed: int, index: int, mode: str = "ours", close: bool = False,
     with simulated(backend, spec, int(spec.seed or 0)) as sim, \
             open_robot(sim.uri, world=spec, seed=int(spec.seed or 0)) as robot:
         gt = sim.ground_truth or robot.ground_truth
-        monitor = _Monitor(robot, gt)
+        monitor = _Monitor(robot, gt, COLLISION_EVERY if sim.ground_truth is None else COLLISION_EVERY_SERVED)
         robot.clock.on_tick.append(monitor)
         judged: dict = {}
 

@@ -11,6 +11,9 @@ from romeo_sdk import open_robot
 from romeo_sdk.testing.contract import feed  # noqa: F401 (tests import it from here too)
 from romeo_sdk.world.door_spec import DoorSpec
 
+# the NAOqi tests' fixtures (the profile and model, a stub on the kinematic world), one definition for all
+pytest_plugins = ["tests.naoqi_support"]
+
 # Backends the contract suite must pass; naoqi joins when it exists.
 CONTRACT_BACKENDS = ["pybullet", "replay"]
 

@@ -10,7 +10,6 @@ be left behind: no stub process, nothing still holding its port.
 
 from __future__ import annotations
 
-import os
 import threading
 import time
 from collections.abc import Iterator
@@ -27,33 +26,9 @@ from romeo_sdk.errors import BackendUnavailableError, ConnectionLostError
 from romeo_sdk.robot import Robot
 from romeo_sdk.testing.contract import *  # noqa: F403 (the contract's tests, run here on naoqi://)
 from romeo_sdk.testing.contract import feed
+from tests.naoqi_support import assert_nothing_left
 
 pytestmark = pytest.mark.xdist_group("naoqi_backend")  # one worker, so one stub for the contract
-
-
-def processes_mentioning(port: int) -> list[int]:
-    """Pids (other than ours) whose command line names ``port`` on loopback: a stub, or its world process."""
-    mark = f"127.0.0.1:{port}".encode()
-    found = []
-    for d in Path("/proc").iterdir():
-        if not d.name.isdigit() or int(d.name) == os.getpid():
-            continue
-        try:
-            if any(arg.endswith(mark) for arg in (d / "cmdline").read_bytes().split(b"\0")):
-                found.append(int(d.name))
-        except OSError:  # gone meanwhile, or not ours to read
-            continue
-    return found
-
-
-def assert_nothing_left(stub: StubProcess) -> None:
-    assert stub.proc is not None and stub.proc.poll() is not None, "the stub process is still running"
-    deadline = time.monotonic() + 5.0
-    left = processes_mentioning(stub.port)
-    while left and time.monotonic() < deadline:  # a child may take a moment to see its parent go
-        time.sleep(0.05)
-        left = processes_mentioning(stub.port)
-    assert not left, f"processes still mention port {stub.port}: {left}"
 
 
 OPEN_STATES = {"01", "08"}  # ESTABLISHED, CLOSE_WAIT: a connection the server still holds a socket for
@@ -83,15 +58,6 @@ def wait_disconnect_seen(port: int, keep: int) -> None:
     time.sleep(3 * WATCH_PERIOD)
 
 
-@pytest.fixture(scope="module")
-def stub() -> Iterator[StubProcess]:
-    s = StubProcess(("--world", "kinematic")).start()
-    try:
-        yield s
-    finally:
-        code = s.stop()
-    assert code == 0, "".join(s.stderr)  # stopped by SIGINT, cleanly
-    assert_nothing_left(s)
 
 
 @pytest.fixture(scope="module")

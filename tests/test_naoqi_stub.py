@@ -30,7 +30,7 @@ from romeo_backend_naoqi.launch import StubProcess
 from romeo_backend_naoqi.world import KinematicWorld
 
 from romeo_sdk.model import KinematicModel
-from romeo_sdk.profiles.profile import RobotProfile, load_profile
+from romeo_sdk.profiles.profile import RobotProfile
 
 pytestmark = pytest.mark.xdist_group("naoqi_stub")  # one worker, so one stub for the whole module
 
@@ -44,26 +44,6 @@ COLOR_SPACES = {11: (3, 3), 13: (3, 3), 17: (2, 2), 19: (3, 12), 21: (2, 2)}
 K_RGB, K_BGR, K_DEPTH, K_XYZ, K_DISTANCE = 11, 13, 17, 19, 21
 K_QVGA = 1
 TOP_CAMERA, DEPTH_CAMERA = 0, 2
-
-
-@pytest.fixture(scope="module")
-def profile() -> RobotProfile:
-    return load_profile("romeo")
-
-
-@pytest.fixture(scope="module")
-def model(profile: RobotProfile) -> KinematicModel:
-    return KinematicModel(profile)
-
-
-@pytest.fixture(scope="module")
-def stub() -> Iterator[StubProcess]:
-    s = StubProcess(("--world", "kinematic")).start()
-    try:
-        yield s
-    finally:
-        code = s.stop()
-    assert code == 0, "".join(s.stderr)  # SIGINT is a clean stop
 
 
 @pytest.fixture(scope="module")

@@ -19,20 +19,10 @@ from romeo_backend_naoqi.world import KinematicWorld
 
 from romeo_sdk.errors import CommandError
 from romeo_sdk.model import KinematicModel
-from romeo_sdk.profiles.profile import RobotProfile, load_profile
+from romeo_sdk.profiles.profile import RobotProfile
 
 DT = 0.01  # s, the cycle these tests step the motion layer by (the profile's is the same)
 JOINT = "RElbowRoll"  # a revolute arm joint with a wide range, far from its limits at rest
-
-
-@pytest.fixture(scope="module")
-def profile() -> RobotProfile:
-    return load_profile("romeo")
-
-
-@pytest.fixture(scope="module")
-def model(profile: RobotProfile) -> KinematicModel:
-    return KinematicModel(profile)
 
 
 @pytest.fixture

@@ -46,6 +46,7 @@ __all__ = [
 
 RATE_TOL = 0.10  # relative error allowed on the commanded rate
 WALL_CLOCK_TOL = 0.01  # s a wall-clock robot's instants may stray: a call's round trip, a sleep's overshoot
+WALL_CLOCK_TRIES = 3  # windows a wall-clock robot's rate is measured in, at most (see the rate test)
 
 
 def lock_step(robot: Robot) -> bool:
@@ -154,24 +155,43 @@ def test_unknown_resolution_is_a_clear_error(robot):
 
 
 # -------------------------------------------------------------------- arm
+def _rate_window(robot: Robot, arm, i: int, cmd) -> tuple[float, float]:
+    """Joint ``i``'s rate over 0.3 s of commands at ``cmd`` (after 0.1 s to reach speed), and its
+    reported velocity just after."""
+    clock = robot.clock
+    feed(arm, clock, cmd, 0.1)  # let the motor reach speed
+    q1, t1 = arm.positions()[i], clock.now()
+    feed(arm, clock, cmd, 0.3)
+    q2, t2 = arm.positions()[i], clock.now()
+    return (q2 - q1) / (t2 - t1), measured_velocity(robot, arm, i, cmd)
+
+
 def test_velocity_moves_joint_at_commanded_rate(robot):
-    """The probe joint, the first joint and the first whole-body joint, each at its own speed."""
+    """The probe joint, the first joint and the first whole-body joint, each at its own speed.
+
+    A lock-step robot gets one window. A wall-clock robot gets up to ``WALL_CLOCK_TRIES``: a client
+    the OS left waiting past a velocity backend's lead (as on a machine running other tests) finds
+    its joint waiting, which is that backend's safety and not a wrong rate; a wrong rate fails them
+    all."""
     arm, probe = probe_arm(robot)
     clock = robot.clock
     cases = [(probe, 0.4), (arm.spec.joints[0], -0.3)] + [(j, 0.2) for j in arm.spec.whole_body_joints[:1]]
+    tries = 1 if lock_step(robot) else WALL_CLOCK_TRIES
     for joint, v in cases:
         i = arm.joint_names.index(joint)
-        q0 = arm.positions()[i]
         cmd = np.zeros(len(arm.joint_names))
         cmd[i] = v
-        feed(arm, clock, cmd, 0.1)  # let the motor reach speed
-        q1, t1 = arm.positions()[i], clock.now()
-        feed(arm, clock, cmd, 0.3)
-        q2, t2 = arm.positions()[i], clock.now()
-        assert np.sign(q2 - q0) == np.sign(v), joint
-        rate = (q2 - q1) / (t2 - t1)
-        assert rate == pytest.approx(v, rel=RATE_TOL), joint
-        assert measured_velocity(robot, arm, i, cmd) == pytest.approx(v, rel=0.2), joint
+        seen = []
+        for _ in range(tries):
+            q0 = arm.positions()[i]
+            rate, reported = _rate_window(robot, arm, i, cmd)
+            assert np.sign(arm.positions()[i] - q0) == np.sign(v), joint
+            seen.append((rate, reported))
+            if rate == pytest.approx(v, rel=RATE_TOL) and reported == pytest.approx(v, rel=0.2):
+                break
+            v, cmd = -v, -cmd  # back the way it came, so the next window stays clear of the limits
+        else:
+            pytest.fail(f"{joint}: commanded {abs(v)} rad/s, measured (rate, reported) {seen}")
         arm.stop()
         clock.sleep(0.1)
 

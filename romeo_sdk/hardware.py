@@ -62,6 +62,10 @@ class Hardware(ABC):
     # the fixed step of a lock-step clock (a simulator's physics step), None for wall-clock robots:
     # a recording keeps it so that its replay's clock lands on the same instants, bit for bit
     clock_step: float | None = None
+    # s from a velocity command to the first joint reading that shows it (0: the next reading does, as
+    # in a lock-step simulator). A robot whose readings lag its commands (NAOqi's position servos,
+    # its cycles, the network) says by how much, and the control loops predict across it
+    command_latency: float = 0.0
 
     @abstractmethod
     def connect(self) -> None: ...

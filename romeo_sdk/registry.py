@@ -111,6 +111,8 @@ def open_robot(
         meta = {"robot": prof.name, "backend": uri, "seed": str(seed), "versions": _versions()}
         if hw.clock_step is not None:
             meta["clock_step"] = repr(float(hw.clock_step))
+        if hw.command_latency > 0.0:  # the control loops predicted across it: a re-run must too
+            meta["command_latency"] = repr(float(hw.command_latency))
         if world is not None and hasattr(world, "to_json"):
             meta["door_spec"] = world.to_json(indent=None)
         hands = [a.tip_frame for a in prof.arms.values()]

@@ -49,6 +49,10 @@ class ArmLoop:
         self.wbc = controller or WholeBodyController(robot.profile, robot.model, self.arm_name)
         self.clock = robot.clock
         self.dt = self.wbc.dt
+        # the QP's model is seated where the joints will be once the commands in flight show (0 in a
+        # lock-step simulator): a one-tick step computed from a reading that lags by several ticks
+        # asks again for motion already commanded, and overshoots by as much
+        self.latency = robot.hardware.command_latency
         self.hand_pose = hand_pose  # measured T_base_hand (visual, truth); default: forward kinematics
         self.sync()
         self.wbc.reset_posture()
@@ -58,7 +62,8 @@ class ArmLoop:
         if self.wbc.head_joints and self.robot.heads:
             st = self.robot.head.state()
             head = dict(zip(st.names, st.position, strict=True))
-        self.wbc.set_state(self.arm.state().position, head)
+        q = self.arm.expected_positions(self.latency) if self.latency > 0.0 else self.arm.state().position
+        self.wbc.set_state(q, head)
         return self.wbc.T_base_tip()
 
     def T_base_hand(self) -> np.ndarray:

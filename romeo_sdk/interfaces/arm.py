@@ -48,3 +48,9 @@ class ArmChain(ABC):
     @abstractmethod
     def stop(self) -> None:
         """Zero velocity now; idempotent."""
+
+    def expected_positions(self, latency: float) -> np.ndarray:
+        """Where the joints will read once what was commanded in the last ``latency`` s shows: the
+        reading plus that much of the command (a Smith predictor). A chain that keeps no history of
+        its commands returns the reading."""
+        return self.positions()

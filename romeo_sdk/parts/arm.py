@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from collections import deque
+
 import numpy as np
 
 from romeo_sdk.control.safety import Watchdog, limit_velocity, to_vector
@@ -31,6 +33,9 @@ class SafeArm(ArmChain):
         self._watchdog = Watchdog(control.watchdog_timeout)
         self._held = np.zeros(len(self._names))  # velocity the backend is holding now
         self._requested = np.zeros(len(self._names))
+        # (clock time, velocity held from then on), as far back as the backend's latency reaches
+        self._history: deque[tuple[float, np.ndarray]] = deque()
+        self._latency = hw.command_latency
 
     @property
     def joint_names(self) -> tuple[str, ...]:
@@ -56,8 +61,31 @@ class SafeArm(ArmChain):
     def stop(self) -> None:
         self._requested = np.zeros(len(self._names))
         self._watchdog.disarm()
-        self._held = np.zeros(len(self._names))
+        self._hold(np.zeros(len(self._names)))
         self._hw.command_velocities(self._names, self._held)
+
+    def expected_positions(self, latency: float) -> np.ndarray:
+        q = self.state().position
+        if latency <= 0.0 or not self._history:
+            return q
+        now = self._hw.clock.now()
+        since = now - latency
+        ends = [*(t for t, _ in self._history), now][1:]
+        for (t, v), end in zip(self._history, ends, strict=True):
+            overlap = min(end, now) - max(t, since)
+            if overlap > 0.0:
+                q = q + v * overlap
+        return q
+
+    def _hold(self, v: np.ndarray) -> None:
+        """The backend holds ``v`` from now on; the history keeps what the latency may still hide."""
+        self._held = v
+        if self._latency <= 0.0:
+            return
+        now = self._hw.clock.now()
+        self._history.append((now, v.copy()))
+        while len(self._history) > 1 and self._history[1][0] <= now - self._latency:
+            self._history.popleft()
 
     def on_tick(self, now: float) -> None:
         """Runs every control tick: re-limit the held command near limits, watchdog."""
@@ -70,6 +98,6 @@ class SafeArm(ArmChain):
     def _apply(self, q: np.ndarray) -> np.ndarray:
         v = limit_velocity(self._requested, q, self._limits, self._dt)
         if not np.array_equal(v, self._held):
-            self._held = v
+            self._hold(v)
             self._hw.command_velocities(self._names, v)
         return v.copy()

@@ -178,6 +178,7 @@ class NaoqiSpec:
     velocity_horizon: float = 0.1
     cycle: float = 0.01  # s, the stub's motion cycle (NAOqi's DCM runs at 10-20 ms)
     torso_frame: str = ""  # ALMotion's FRAME_TORSO (the model's base link when empty)
+    command_latency: float = 0.03  # s from a setAngles to the getAngles that shows it (see Hardware)
 
 
 @dataclass(frozen=True)
@@ -302,12 +303,13 @@ def _naoqi(n: dict[str, Any], cameras: dict[str, CameraSpec], source: str) -> Na
     spec = NaoqiSpec({str(k): tuple(v) for k, v in n.get("chains", {}).items()}, idx,
                      int(n.get("color_camera", 0)), int(n.get("depth_camera", 2)),
                      float(n.get("velocity_horizon", 0.1)), float(n.get("cycle", 0.01)),
-                     str(n.get("torso_frame", "")))
+                     str(n.get("torso_frame", "")), float(n.get("command_latency", 0.03)))
     if idx and (spec.color_camera not in idx or spec.depth_camera not in idx):
         raise ProfileError(f"profile {source}: naoqi.color_camera and depth_camera must be in naoqi.cameras")
-    if not 0.0 < spec.velocity_horizon <= 0.5 or not 0.001 <= spec.cycle <= 0.05:
+    if not 0.0 < spec.velocity_horizon <= 0.5 or not 0.001 <= spec.cycle <= 0.05 \
+            or not 0.0 <= spec.command_latency <= 0.2:
         raise ProfileError(f"profile {source}: naoqi.velocity_horizon is in (0, 0.5] s, naoqi.cycle in "
-                           "[0.001, 0.05] s")
+                           "[0.001, 0.05] s, naoqi.command_latency in [0, 0.2] s")
     return spec
 
 

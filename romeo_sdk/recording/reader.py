@@ -133,6 +133,14 @@ class Recording:
         except ValueError:
             return None
 
+    @property
+    def command_latency(self) -> float:
+        """The latency the recorded robot declared (0 when none: a simulator's)."""
+        try:
+            return max(0.0, float(self.metadata.get("romeo", {}).get("command_latency", 0.0)))
+        except ValueError:
+            return 0.0
+
     def sensor_frames(self) -> list[str]:
         """Frames the recorder's tap logged beside the camera frames (not the app's)."""
         try:

@@ -34,6 +34,10 @@ class RecordingHardware(Hardware):
     def clock_step(self) -> float | None:  # type: ignore[override]
         return self.inner.clock_step
 
+    @property
+    def command_latency(self) -> float:  # type: ignore[override]
+        return self.inner.command_latency
+
     def __getattr__(self, name: str):  # backend-specific extras (render_empty_ms, dt, ...)
         return getattr(self.inner, name)
 

@@ -73,6 +73,21 @@ def parse_target(target: str) -> tuple[str, int]:
     return u.hostname, port
 
 
+def _latency(uri: BackendURI, default: float) -> float:
+    """``naoqi://HOST?latency=S``: the robot's own (``romeo bench naoqi`` measures a stub's), else the
+    profile's."""
+    raw = uri.query.get("latency")
+    if raw is None:
+        return default
+    try:
+        s = float(raw)
+    except ValueError:
+        s = float("nan")
+    if not 0.0 <= s <= 0.2:
+        raise CommandError(f"naoqi://...?latency={raw}: seconds in [0, 0.2] (0.03 suits the stub)")
+    return s
+
+
 class NaoqiHardware(Hardware):
     clock_step = None  # wall time
 
@@ -83,6 +98,7 @@ class NaoqiHardware(Hardware):
         self.url = f"tcp://{self.host}:{self.port}"
         self.clock = _HeldVelocityClock(self)
         self.horizon = self.profile.naoqi.velocity_horizon
+        self.command_latency = _latency(uri, self.profile.naoqi.command_latency)
         self.session: Any = None
         self._lost = False
         self._vmax: dict[str, float] = {}

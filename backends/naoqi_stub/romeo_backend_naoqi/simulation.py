@@ -87,7 +87,8 @@ class StubGroundTruth(GroundTruth):
 
 @contextmanager
 def stub_simulation(uri: BackendURI, options: BackendOptions) -> Iterator[Simulation]:
-    """``options.world`` (a DoorSpec) served by a stub; ``naoqi?renderer=egl`` picks the world's render path."""
+    """``options.world`` (a DoorSpec) served by a stub; ``naoqi?renderer=egl`` picks the world's render path,
+    ``naoqi?latency=S`` the latency the client's loops predict across."""
     if options.world is None or not hasattr(options.world, "save"):
         raise CommandError("a NAOqi stub simulation serves a door: give it a DoorSpec world")
     world = "pybullet" + (f"?renderer={uri.query['renderer']}" if "renderer" in uri.query else "")
@@ -99,6 +100,7 @@ def stub_simulation(uri: BackendURI, options: BackendOptions) -> Iterator[Simula
         with StubProcess(args) as stub:
             gt = StubGroundTruth(stub.url)
             try:
-                yield Simulation(stub.uri, gt)
+                client = stub.uri + (f"?latency={uri.query['latency']}" if "latency" in uri.query else "")
+                yield Simulation(client, gt)
             finally:
                 gt.close()

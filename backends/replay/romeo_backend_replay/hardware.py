@@ -40,6 +40,7 @@ class ReplayHardware(Hardware):
             raise RecordingError(f"{path} was recorded on robot '{robot}'; open it with profile='{robot}', "
                                  f"not '{options.profile.name}'")
         self.clock_step = rec.clock_step
+        self.command_latency = rec.command_latency
         exact = self.clock_step is not None and not rec.dropped() and all(
             s.values[0].depth_encoding == "32FC1" for s in rec.frames.values() if len(s))
         self.expect = Expectation(rec, exact, tolerance)

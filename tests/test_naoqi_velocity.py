@@ -339,3 +339,19 @@ def test_names_resolve_as_naoqi_does(ml: MotionLayer, profile: RobotProfile) -> 
     for chain, joints in profile.naoqi.chains.items():
         assert ml.resolve(chain) == [n for n in joints if n in ml.joints]
     assert ml.resolve(["Head", JOINT]) == [*ml.resolve("Head"), JOINT]
+
+
+@pytest.mark.parametrize("query,latency", [("", 0.03), ("?latency=0.05", 0.05), ("?latency=0", 0.0)])
+def test_the_backend_declares_the_profiles_latency_or_the_uris(query: str, latency: float) -> None:
+    from romeo_backend_naoqi.backend import NaoqiHardware
+
+    from romeo_sdk.hardware import BackendOptions
+    from romeo_sdk.profiles.profile import load_profile
+    from romeo_sdk.registry import parse_uri
+
+    prof = load_profile("romeo")
+    opts = BackendOptions(profile=prof, model=KinematicModel(prof))
+    assert NaoqiHardware(parse_uri("naoqi://127.0.0.1:9559" + query), opts).command_latency == latency
+    for bad in ("abc", "-0.01", "1", "nan"):
+        with pytest.raises(CommandError, match="latency"):
+            NaoqiHardware(parse_uri(f"naoqi://127.0.0.1:9559?latency={bad}"), opts)

@@ -9,7 +9,10 @@ ratios, not absolute figures across runs):
   a plain ``qi`` client in this process against a stub on the kinematic world;
   interleaved in blocks with ``bare_call_ms_*``, the round trip of a method that
   does nothing on a bare ``qi`` service in a child process of its own, so
-  ``<method>_over_bare_ratio`` is the stub's own cost over libqi's;
+  ``<method>_over_bare_ratio`` is the stub's own cost over libqi's; and with
+  ``bare_<method>_call_ms_*``, a bare method taking the same arguments and
+  giving the same answer, so ``<method>_over_bare_same_args_ratio`` is what the
+  stub adds to libqi's marshalling of them;
 - ``depth_vga_hz``/``rgb_vga_hz``: distinct frames a second (the image's
   ``sec``/``usec`` changed) through ``getImageRemote``, on the kinematic world
   (the transport's rate) and on the PyBullet door world (``_pybullet``: what a
@@ -64,6 +67,7 @@ STOP_DEADLINE = 2.0  # s after the kill: a joint still moving then has not stopp
 # a late motion cycle takes the missed time in one step, and a PyBullet step that long takes nearly as long
 # again: after a stall (the world's start, a render) the steps shrink back to one cycle over a few seconds
 SETTLE = 3.0
+MAX_LAG = 0.15  # s: the longest delay looked for between the applied velocity and the measured angle
 READY_TIMEOUT = 30.0  # s for a child process (the bare service, a killed client) to say it is ready
 # the issue's targets
 TARGET_CALL_MS, TARGET_DEPTH_HZ, TARGET_STOP_MS = 0.5, 30.0, 100.0
@@ -76,6 +80,10 @@ BUF = bytes(int(sys.argv[2]))
 class Bare:
     def ping(self):
         return None
+    def setAngles(self, names, angles, fraction):  # ALMotion's arguments, doing nothing with them
+        return None
+    def getAngles(self, names, useSensors):  # and its answer's shape, the arm's 8 angles
+        return [0.0] * 8
     @qi.bind("r", ())
     def buffer(self):
         return BUF
@@ -250,6 +258,8 @@ def _call_latency(stub_url: str, bare_url: str) -> dict[str, float]:
             "bare": bare.ping,
             "setAngles": lambda: motion.setAngles(arm, held, 0.1),
             "getAngles": lambda: motion.getAngles("RArm", True),
+            "bare_setAngles": lambda: bare.setAngles(arm, held, 0.1),
+            "bare_getAngles": lambda: bare.getAngles("RArm", True),
         }
         times: dict[str, list[float]] = {k: [] for k in methods}
         for fn in methods.values():
@@ -275,6 +285,10 @@ def _call_latency(stub_url: str, bare_url: str) -> dict[str, float]:
         out[f"{name}_call_ms_p99"] = _ms(times[name], 99)
     for name in ("setAngles", "getAngles"):
         out[f"{name}_over_bare_ratio"] = out[f"{name}_call_ms_median"] / out["bare_call_ms_median"]
+        # over a bare method with the same arguments and answer: the stub's own cost, libqi's marshalling
+        # of them taken out
+        out[f"{name}_over_bare_same_args_ratio"] = (out[f"{name}_call_ms_median"]
+                                                    / out[f"bare_{name}_call_ms_median"])
     out["calls_per_method"] = CALL_BLOCKS * CALLS_PER_BLOCK
     return out
 
@@ -349,6 +363,7 @@ def _velocity_tracking(uri: str, suffix: str) -> dict[str, float | str]:
         T, V, C = [0.0], [0.0], [0.0]
         errors: list[float] = []
         seen: list[float] = []  # the measured angles, to count how often the world's sensor changes
+        stamps: list[float] = []
         steps = round(TRACK_SECONDS / TICK)
         try:
             for _ in tqdm(range(2 * steps), desc=f"velocity tracking{suffix}", file=sys.stderr, leave=False):
@@ -360,6 +375,7 @@ def _velocity_tracking(uri: str, suffix: str) -> dict[str, float | str]:
                 k = max(0, bisect.bisect_right(T, ts) - 1)
                 errors.append(float(st.position[i]) - (q0 + C[k] + V[k] * (ts - T[k])))
                 seen.append(float(st.position[i]))
+                stamps.append(ts)
                 v[i] = AMPLITUDE * math.sin(2 * math.pi * FREQ * t)
                 tc = clock.now() - t0
                 applied = float(arm.command_velocities(v)[i])
@@ -371,13 +387,31 @@ def _velocity_tracking(uri: str, suffix: str) -> dict[str, float | str]:
         finally:
             arm.stop()
     e = np.abs(np.array(errors))
+    lag, rms_lagged = _lag(np.array(stamps), np.array(seen) - q0, T, V, C)
     travel = max(C) - min(C)
     changes = sum(a != b for a, b in itertools.pairwise(seen))
     return {f"velocity_tracking_error_rad_rms{suffix}": float(np.sqrt(np.mean(e ** 2))),
             f"velocity_tracking_error_rad_max{suffix}": float(e.max()),
             f"velocity_tracking_travel_rad{suffix}": float(travel),
             f"velocity_tracking_loop_hz{suffix}": len(errors) / wall,
-            f"velocity_tracking_sensor_change_hz{suffix}": changes / wall}
+            f"velocity_tracking_sensor_change_hz{suffix}": changes / wall,
+            f"velocity_lag_ms{suffix}": 1000 * lag,
+            f"velocity_tracking_error_rad_rms_lag_removed{suffix}": rms_lagged}
+
+
+def _lag(ts: np.ndarray, q: np.ndarray, T: list[float], V: list[float], C: list[float]) -> tuple[float, float]:
+    """The delay (s) that best maps the applied velocity's integral onto the measured angles, and the
+    rms error left once delayed by it: what a profile's ``naoqi.command_latency`` should say."""
+    T_, V_, C_ = np.array(T), np.array(V), np.array(C)
+
+    def integral(t: np.ndarray) -> np.ndarray:
+        k = np.clip(np.searchsorted(T_, t, side="right") - 1, 0, len(T_) - 1)
+        return C_[k] + V_[k] * np.maximum(0.0, t - T_[k])
+
+    shifts = np.arange(0.0, MAX_LAG + 1e-9, 0.001)
+    rms = [float(np.sqrt(np.mean((q - integral(ts - s)) ** 2))) for s in shifts]
+    best = int(np.argmin(rms))
+    return float(shifts[best]), rms[best]
 
 
 def _stop_after_disconnect(url: str, procs: _Processes) -> dict[str, float | str]:

@@ -14,7 +14,9 @@ after.
 
 from __future__ import annotations
 
+import ipaddress
 import logging
+import os
 from collections.abc import Callable, Iterator, Sequence
 from typing import Any
 
@@ -22,6 +24,12 @@ from romeo_sdk.errors import BackendUnavailableError, RomeoError
 
 EXECUTORS = ("local", "ray")
 RAY_PIN = "ray==2.61.0"
+# Ray reads this when it is imported: switched off, a node takes the loopback address as its own
+# (get_node_ip_address) instead of the host's reachable one
+RAY_MULTI_NODE = "RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER"
+HOW_TO_START = (f"Start one on this host with 'ray get-auth-token --generate' (once: Ray's clusters want a token) "
+                f"and '{RAY_MULTI_NODE}=0 ray start --head --port=6379' (on loopback only), then pass "
+                "--address 127.0.0.1:6379 (docs/evaluation.md)")
 
 
 def add_executor_arguments(p) -> None:
@@ -58,7 +66,24 @@ def run_jobs(run: Callable[[Any], Any], jobs: Sequence[Any], workers: int = 1, e
         yield from pool.imap_unordered(run, jobs)
 
 
-def _ray():
+def _is_loopback(host: str) -> bool:
+    try:
+        return ipaddress.ip_address(host.strip("[]")).is_loopback
+    except ValueError:
+        return host == "localhost"
+
+
+def _ray(address: str | None):
+    """Ray, imported so that a cluster on loopback stays there.
+
+    Ray turns a loopback node address into the host's reachable one and opens
+    its ports on every interface, so ``ray.init(_node_ip_address="127.0.0.1")``
+    alone would put a cluster meant for this host on the network. With
+    multi-node clusters switched off before Ray is imported, a node keeps
+    127.0.0.1 and binds there; a user's own setting of the variable wins.
+    """
+    if address is None or _is_loopback(address.rpartition(":")[0]):
+        os.environ.setdefault(RAY_MULTI_NODE, "0")
     try:
         import ray
     except ImportError:
@@ -78,13 +103,22 @@ def _check_reachable(address: str) -> None:
     try:
         socket.create_connection((host.strip("[]"), int(port)), timeout=5).close()
     except OSError as e:
-        raise RomeoError(f"could not connect to the Ray cluster at {address} ({e.strerror or e}). Start one with "
-                         "'ray start --head --node-ip-address=127.0.0.1 --port=6379', "
-                         "then pass --address 127.0.0.1:6379") from None
+        raise RomeoError(f"could not connect to the Ray cluster at {address} ({e.strerror or e}). {HOW_TO_START}"
+                         ) from None
+
+
+def _check_on_loopback(ray) -> None:
+    """A cluster of our own that Ray put on the network anyway (Ray imported earlier in this process,
+    without ``_ray``) is stopped before it runs anything."""
+    node = ray.util.get_node_ip_address()
+    if not _is_loopback(node):
+        ray.shutdown()
+        raise RomeoError(f"Ray started this host's cluster on {node}, not on loopback; run the evaluation in a "
+                         f"process that has not imported Ray yet, or set {RAY_MULTI_NODE}=0 before it starts")
 
 
 def _on_ray(run, jobs, workers: int, address: str | None, tasks_per_worker: int) -> Iterator[Any]:
-    ray = _ray()
+    ray = _ray(address)
     started = not ray.is_initialized()
     if started and address:
         _check_reachable(address)
@@ -96,9 +130,9 @@ def _on_ray(run, jobs, workers: int, address: str | None, tasks_per_worker: int)
                      configure_logging=True)
         except (ConnectionError, RuntimeError, ValueError) as e:
             where = f"the Ray cluster at {address}" if address else "a local Ray cluster"
-            raise RomeoError(f"could not connect to {where}: {e}. Start one with "
-                             "'ray start --head --node-ip-address=127.0.0.1 --port=6379', "
-                             "then pass --address 127.0.0.1:6379") from None
+            raise RomeoError(f"could not connect to {where}: {e}. {HOW_TO_START}") from None
+        if not address:
+            _check_on_loopback(ray)
     task = ray.remote(num_cpus=1, max_calls=tasks_per_worker)(run)
     pending = [task.remote(j) for j in jobs]
     try:

@@ -10,98 +10,17 @@ hand from overshooting.
 
 from __future__ import annotations
 
-from collections import deque
-
 import numpy as np
 import pytest
 
 from romeo_sdk.control.motion import ArmLoop
 from romeo_sdk.control.whole_body import WholeBodyController
-from romeo_sdk.hardware import BackendOptions, BackendURI, Hardware
-from romeo_sdk.interfaces.clock import Clock
-from romeo_sdk.interfaces.joints import JointState
-from romeo_sdk.model import KinematicModel
-from romeo_sdk.profiles.profile import load_profile
 from romeo_sdk.robot import Robot
-
-PROFILE = load_profile("romeo")
-MODEL = KinematicModel(PROFILE)
-STEP = 0.005  # s, the fake's lock-step
-LAG = 0.03  # s its readings lag: what the stub's PyBullet world measured over naoqi://
-
-
-class _StepClock(Clock):
-    def __init__(self, hw: LaggingHardware) -> None:
-        self.hw = hw
-
-    def now(self) -> float:
-        return self.hw.steps * STEP
-
-    def sleep(self, dt: float) -> None:
-        for _ in range(max(1, round(dt / STEP))):
-            self.hw.step()
-
-
-class LaggingHardware(Hardware):
-    """Joints that move exactly at their commanded velocity and read ``lag`` s late; it declares
-    ``declared`` s of latency (which a test may set wrong on purpose)."""
-
-    clock_step = STEP
-
-    def __init__(self, lag: float, declared: float) -> None:
-        self.options = BackendOptions(profile=PROFILE, model=MODEL)
-        self.command_latency = declared
-        self.names = PROFILE.controlled_joints()
-        ready = PROFILE.posture("ready", self.names)
-        self.q = np.array([ready.get(n, 0.0) for n in self.names])
-        self.v = np.zeros(len(self.names))
-        self.steps = 0
-        self.clock = _StepClock(self)
-        self.past: deque[np.ndarray] = deque([self.q.copy()] * (round(lag / STEP) + 1))
-
-    def step(self) -> None:
-        self.q = self.q + self.v * STEP
-        self.steps += 1
-        self.past.append(self.q.copy())
-        self.past.popleft()
-
-    def true_positions(self, names) -> np.ndarray:
-        return np.array([self.q[self.names.index(n)] for n in names])
-
-    def connect(self) -> None: ...
-
-    def disconnect(self) -> None: ...
-
-    def read_joints(self, names) -> JointState:
-        seen = self.past[0]
-        i = [self.names.index(n) for n in names]
-        return JointState(tuple(names), seen[i].copy(), self.v[i].copy(), self.clock.now())
-
-    def command_velocities(self, names, velocities) -> None:
-        for n, v in zip(names, velocities, strict=True):
-            self.v[self.names.index(n)] = float(v)
-
-    def command_positions(self, names, targets, speeds) -> None:
-        raise NotImplementedError
-
-    def command_hand(self, joint, fraction, speed) -> None: ...
-
-    def read_hand(self, joint) -> float:
-        return 0.0
-
-    def hand_holding(self, joint) -> bool:
-        return False
-
-    def camera_intrinsics(self, camera, resolution):
-        raise NotImplementedError
-
-    def read_rgbd(self, camera, resolution):
-        raise NotImplementedError
+from tests.fakes import LAG, MODEL, PROFILE, STEP, LaggingHardware, fake_robot
 
 
 def _robot(lag: float, declared: float) -> Robot:
-    hw = LaggingHardware(lag, declared)
-    return Robot(hw, BackendURI("fake", "fake"), hw.options).connect()
+    return fake_robot(lag, declared)
 
 
 def test_expected_positions_add_the_last_latency_of_commands_to_the_reading():

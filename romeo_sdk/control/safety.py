@@ -8,6 +8,8 @@ within one control tick, and zeroes velocities when commands stop arriving.
 
 from __future__ import annotations
 
+import math
+import numbers
 from collections.abc import Mapping, Sequence
 
 import numpy as np
@@ -16,10 +18,42 @@ from romeo_sdk.errors import CommandError
 from romeo_sdk.interfaces.joints import JointLimits
 
 
+def real_number(value: object, what: str) -> float:
+    """``value`` as a finite float, or a ``CommandError`` naming ``what``.
+
+    The one door every command value comes through. Only real numbers pass:
+    a string such as ``"0.5"``, a boolean or an array is refused rather than
+    converted, because a command that means something other than what was
+    written must not move a robot. An integer too large for a float
+    (``10**400``) is refused too, where ``float`` would raise ``OverflowError``.
+    """
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (numbers.Real, np.integer, np.floating)):
+        raise CommandError(f"{what}: expected a real number, got {type(value).__name__} {_short(value)}")
+    try:
+        x = float(value)
+    except (OverflowError, TypeError, ValueError):
+        raise CommandError(f"{what}: {_short(value)} does not fit a float") from None
+    if not math.isfinite(x):
+        raise CommandError(f"{what}: non-finite value {x}")
+    return x
+
+
+def _short(value: object, limit: int = 40) -> str:
+    if isinstance(value, int) and value.bit_length() >= 128:
+        return f"an integer of {value.bit_length()} bits"
+    text = repr(value)
+    return text if len(text) <= limit else text[:limit] + "..."
+
+
 def to_vector(
     command: Sequence[float] | np.ndarray | Mapping[str, float], names: tuple[str, ...], what: str
 ) -> np.ndarray:
-    """One finite float per joint of ``names``, or a ``CommandError`` saying what is wrong."""
+    """One finite float per joint of ``names``, or a ``CommandError`` saying what is wrong.
+
+    A mapping names its joints (the others get 0); a sequence or a 1-D numeric
+    array gives every joint in order. Anything else (a string, a 2-D array
+    whose size happens to match, booleans) is refused.
+    """
     if isinstance(command, Mapping):
         unknown = [k for k in command if k not in names]
         if unknown:
@@ -30,27 +64,26 @@ def to_vector(
         vec = np.zeros(len(names))
         for i, n in enumerate(names):
             if n in command:
-                vec[i] = _as_float(command[n], what, n)
+                vec[i] = real_number(command[n], f"{what}: {n}")
+        return vec
+    if isinstance(command, np.ndarray) and command.dtype.kind in "fiu":
+        # the control loops' own path, every tick: a numeric array converts as it always did
+        if command.ndim != 1:
+            raise CommandError(f"{what}: expected a 1-D array of {len(names)} values, got shape {command.shape}")
+        vec = np.asarray(command, dtype=float)
+    elif isinstance(command, (list, tuple)) or (isinstance(command, np.ndarray) and command.dtype.kind == "O"):
+        vec = np.array([real_number(x, f"{what}: {names[i] if i < len(names) else f'value {i}'}")
+                        for i, x in enumerate(np.asarray(command, dtype=object).reshape(-1)
+                                              if isinstance(command, np.ndarray) else command)], dtype=float)
     else:
-        try:
-            vec = np.asarray(command, dtype=float).reshape(-1)
-        except (TypeError, ValueError):
-            raise CommandError(f"{what}: expected {len(names)} numbers, got {command!r}") from None
-        if vec.shape != (len(names),):
-            raise CommandError(
-                f"{what}: expected {len(names)} values ({', '.join(names)}), got {vec.size}"
-            )
+        raise CommandError(f"{what}: expected {len(names)} numbers ({', '.join(names)}) as a list, a 1-D "
+                           f"array or a mapping, got {type(command).__name__} {_short(command)}")
+    if vec.shape != (len(names),):
+        raise CommandError(f"{what}: expected {len(names)} values ({', '.join(names)}), got {vec.size}")
     bad = [names[i] for i in np.flatnonzero(~np.isfinite(vec))]
     if bad:
         raise CommandError(f"{what}: non-finite value for {', '.join(bad)}; the part was stopped")
     return vec
-
-
-def _as_float(v: object, what: str, joint: str) -> float:
-    try:
-        return float(v)  # type: ignore[arg-type]
-    except (TypeError, ValueError):
-        raise CommandError(f"{what}: value for {joint} is not a number: {v!r}") from None
 
 
 APPROACH_TICKS = 3.0

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
+from romeo_sdk.control.safety import real_number
+from romeo_sdk.errors import CommandError
 from romeo_sdk.interfaces.clock import Clock
 
 
@@ -24,8 +26,15 @@ class SupervisedClock(Clock):
         return self.inner.now()
 
     def sleep(self, dt: float) -> None:
+        """Sleep ``dt`` s of backend time, in control ticks.
+
+        ``dt`` must be a finite number >= 0: a NaN would never compare as
+        done and an infinity never ends, and either would leave the safety
+        checks to run forever in place of the app.
+        """
+        dt = real_number(dt, "clock.sleep: dt (s)")
         if dt < 0:
-            raise ValueError(f"sleep: dt must be >= 0, got {dt}")
+            raise CommandError(f"clock.sleep: dt must be >= 0 s, got {dt}")
         start = self.inner.now()
         # a control loop's sleep counts from the end of its last one when the app computed for less
         # than a tick in between: on a wall-clock robot the loop then keeps its period instead of

@@ -2,8 +2,7 @@
 
 from __future__ import annotations
 
-import math
-
+from romeo_sdk.control.safety import real_number
 from romeo_sdk.errors import CommandError
 from romeo_sdk.hardware import Hardware
 from romeo_sdk.interfaces.gripper import Gripper
@@ -18,12 +17,12 @@ class SafeGripper(Gripper):
         self._target = self._hw.read_hand(spec.joint)
 
     def set_aperture(self, fraction: float, speed: float = 1.0) -> None:
+        what = f"{self.name}.set_aperture"
         try:
-            f, s = float(fraction), float(speed)
-        except (TypeError, ValueError):
-            raise CommandError(f"{self.name}.set_aperture: not a number: {fraction!r}, {speed!r}") from None
-        if not (math.isfinite(f) and math.isfinite(s)):
-            raise CommandError(f"{self.name}.set_aperture: non-finite value; the hand keeps its aperture")
+            f = real_number(fraction, f"{what}: fraction")
+            s = real_number(speed, f"{what}: speed")
+        except CommandError as e:
+            raise CommandError(f"{e}; the hand keeps its aperture") from None
         if s <= 0:
             raise CommandError(f"{self.name}.set_aperture: speed must be > 0, got {s}")
         self._target = min(max(f, 0.0), 1.0)

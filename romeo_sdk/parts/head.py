@@ -6,7 +6,7 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
-from romeo_sdk.control.safety import clamp_positions, to_vector
+from romeo_sdk.control.safety import clamp_positions, real_number, to_vector
 from romeo_sdk.errors import CommandError
 from romeo_sdk.hardware import Hardware
 from romeo_sdk.interfaces.head import Head
@@ -44,13 +44,14 @@ class SafeHead(Head):
                 to_vector(targets, self._names, what)  # validates names and values
                 targets = {**current, **targets}
             q = to_vector(targets, self._names, what)
-            if not (np.isfinite(speed) and 0.0 < speed <= 1.0):
+            fraction = real_number(speed, f"{what}: speed")
+            if not 0.0 < fraction <= 1.0:
                 raise CommandError(f"{what}: speed must be a fraction in (0, 1], got {speed}")
         except CommandError:
             self.hold()
             raise
         q = clamp_positions(q, self._limits)
-        self._hw.command_positions(self._names, q, self._limits.velocity * speed)
+        self._hw.command_positions(self._names, q, self._limits.velocity * fraction)
         return q
 
     def hold(self) -> None:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
+from romeo_sdk.cli.signals import Interrupted, stop_on_signals
 from romeo_sdk.errors import RomeoError
 from romeo_sdk.evaluation.executor import add_executor_arguments
 
@@ -194,14 +195,17 @@ def cmd_eval_perception(args: argparse.Namespace) -> int:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
-    try:
-        return int(args.fn(args) or 0)
-    except RomeoError as e:
-        print(f"romeo: error: {e}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print("romeo: interrupted; the robot was stopped", file=sys.stderr)
-        return 130
+    # the messages are written while a second signal is still ignored (signals.py)
+    with stop_on_signals():
+        try:
+            return int(args.fn(args) or 0)
+        except RomeoError as e:
+            print(f"romeo: error: {e}", file=sys.stderr)
+            return 2
+        except KeyboardInterrupt as e:
+            name = e.name if isinstance(e, Interrupted) else "SIGINT"
+            print(f"romeo: interrupted ({name}); the robot was stopped", file=sys.stderr)
+            return e.exit_code if isinstance(e, Interrupted) else 130
 
 
 if __name__ == "__main__":

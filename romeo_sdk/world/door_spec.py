@@ -10,7 +10,9 @@ Positive hinge angle always means "more open", positive handle angle "toward
 unlatching".
 
 Every spec round-trips through JSON, so any failing episode is reproducible
-with ``--door spec.json``.
+with ``--door spec.json``. What each field may hold (its type, its physical
+range, its relations to the others) is ``spec_checks.RANGES`` and
+``validate()``; the comments below give the ranges ``random`` draws from.
 """
 
 from __future__ import annotations
@@ -24,6 +26,8 @@ from typing import Any, Literal
 import numpy as np
 
 from romeo_sdk.errors import DoorSpecError
+from romeo_sdk.world.files import MAX_SPEC_BYTES, FileRefusedError, read_small_file
+from romeo_sdk.world.spec_checks import check_door_spec, float_fields
 
 DEG = math.pi / 180
 
@@ -99,35 +103,13 @@ class DoorSpec:
 
     # ------------------------------------------------------------------ checks
     def validate(self) -> DoorSpec:
-        h = self.handle
-        checks = [
-            (0.5 <= self.width <= 1.3, f"width {self.width} m outside 0.5-1.3"),
-            (0.01 <= self.thickness <= 0.1, f"thickness {self.thickness} m outside 0.01-0.1"),
-            (self.hinge_side in ("left", "right"), f"hinge_side must be left|right, not {self.hinge_side!r}"),
-            (self.opening in ("pull", "push"), f"opening must be pull|push, not {self.opening!r}"),
-            (h.kind in ("lever", "mesh", "none"), f"handle.kind must be lever|mesh|none, not {h.kind!r}"),
-            (h.turn in ("down", "up"), f"handle.turn must be down|up, not {h.turn!r}"),
-            (0.3 <= h.height <= 1.8, f"handle.height {h.height} m outside 0.3-1.8"),
-            (0.03 <= h.inset < self.width / 2, f"handle.inset {h.inset} m outside 0.03-width/2"),
-            (0.04 <= h.lever_length <= 0.25, f"handle.lever_length {h.lever_length} outside 0.04-0.25"),
-            (0.008 <= h.grip_diameter <= 0.05, f"handle.grip_diameter {h.grip_diameter} outside 0.008-0.05"),
-            (0.015 <= h.standoff <= 0.15, f"handle.standoff {h.standoff} outside 0.015-0.15"),
-            (0 < self.latch.unlock_angle < self.latch.handle_max_angle <= math.pi / 2,
-             "latch: need 0 < unlock_angle < handle_max_angle <= pi/2"),
-            (self.hinge_damping >= 0 and self.hinge_friction >= 0, "hinge damping/friction must be >= 0"),
-            (0.1 <= self.robot.forward <= 1.5, f"robot.forward {self.robot.forward} outside 0.1-1.5"),
-            (abs(self.robot.yaw) <= math.pi / 2, "robot.yaw must be within +-pi/2"),
-            (self.robot.shoulder in ("left", "right"),
-             f"robot.shoulder must be left|right, not {self.robot.shoulder!r}"),
-        ]
-        if h.kind == "mesh":
-            paths = h.mesh_paths()
-            checks.append((bool(h.mesh_dir) and bool(paths), f"mesh handle: no STL files in '{h.mesh_dir}'"))
-            missing = [str(p) for p in paths if not p.is_file()]
-            checks.append((not missing, f"mesh handle: missing files {missing}"))
-        for ok, msg in checks:
-            if not ok:
-                raise DoorSpecError(f"invalid DoorSpec: {msg}")
+        """``self``, or a ``DoorSpecError`` naming the field that no real door could have (``spec_checks.RANGES``).
+
+        Checked here, where the spec is read, because the simulator takes any
+        number: a negative mass fails minutes later as a door "still latched",
+        a broken handle mesh takes the whole process down.
+        """
+        check_door_spec(self)
         return self
 
     # --------------------------------------------------------------- geometry
@@ -233,8 +215,9 @@ class DoorSpec:
             else:
                 kwargs[k] = v
         spec = cls(**kwargs)
-        _check_types(spec)
-        return spec.validate()
+        spec.validate()
+        _as_floats(spec)
+        return spec
 
     @classmethod
     def from_json(cls, text: str) -> DoorSpec:
@@ -242,25 +225,35 @@ class DoorSpec:
             data = json.loads(text)
         except json.JSONDecodeError as e:
             raise DoorSpecError(f"DoorSpec JSON is malformed: {e.msg} at line {e.lineno} col {e.colno}") from None
+        except RecursionError:
+            raise DoorSpecError("DoorSpec JSON is nested too deeply to read (a DoorSpec nests objects two deep, "
+                                "lists three)") from None
+        except ValueError as e:  # an integer of more digits than Python converts
+            raise DoorSpecError(f"DoorSpec JSON is malformed: {str(e).split(';')[0]}") from None
         return cls.from_dict(data)
 
     @classmethod
     def load(cls, path: str | Path) -> DoorSpec:
+        """The spec in the JSON file ``path``; whatever else the path names is refused by what it is, unread."""
         p = Path(path)
-        if not p.is_file():
-            raise DoorSpecError(f"DoorSpec file not found: {p}")
         try:
-            return cls.from_json(p.read_text())
+            data = read_small_file(p, MAX_SPEC_BYTES)
+        except FileRefusedError as e:
+            raise DoorSpecError(f"DoorSpec file {p} {e}: give a DoorSpec JSON file "
+                                "(romeo door --write-door FILE writes one)") from None
+        try:
+            text = data.decode("utf-8-sig")
+        except UnicodeDecodeError as e:
+            raise DoorSpecError(f"DoorSpec file {p} is not UTF-8 text (byte 0x{data[e.start]:02x} at offset "
+                                f"{e.start}): a DoorSpec is JSON, saved as UTF-8") from None
+        try:
+            return cls.from_json(text)
         except DoorSpecError as e:
             raise DoorSpecError(f"{p}: {e}") from None
 
 
-def _check_types(spec: DoorSpec) -> None:
-    """Numbers must be numbers (JSON may carry strings or nulls where floats belong)."""
-    for obj, prefix in ((spec, ""), (spec.latch, "latch."), (spec.handle, "handle."), (spec.robot, "robot.")):
-        for f in fields(obj):
-            v = getattr(obj, f.name)
-            if f.type in ("float", float):
-                if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-                    raise DoorSpecError(f"DoorSpec.{prefix}{f.name} must be a finite number, got {v!r}")
-                setattr(obj, f.name, float(v))
+def _as_floats(spec: DoorSpec) -> None:
+    """A JSON integer where a float is declared becomes that float, as a spec built in Python holds it."""
+    for obj in (spec, spec.latch, spec.handle, spec.robot):
+        for name in float_fields(obj):
+            setattr(obj, name, float(getattr(obj, name)))

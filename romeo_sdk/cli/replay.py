@@ -37,6 +37,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="re-run N times; with --check, exit 0 only if every re-run agrees with the recording "
                         "and all agree with each other")
     p.add_argument("--json", help="write the re-run's result and the comparison here")
+    p.add_argument("--profile", metavar="NAME|PATH",
+                   help="the robot profile to re-run on, by name or TOML file (default: the profile the recording "
+                        "names; a profile of your own must be given by its file)")
 
 
 def parse_overrides(items: list[str]) -> dict:
@@ -64,12 +67,12 @@ def run(args: argparse.Namespace) -> int:
     if not app_meta or not app_meta.get("app"):
         raise RomeoError(f"{args.file} holds no app run to replay (no romeo.app metadata naming the app); "
                          "record one with an app's --record, e.g. `romeo door --record FILE.mcap`")
+    robot_name = replay_profile(args.file, args.profile, summary.metadata.get("romeo", {}).get("robot"))
     if summary.recovered_note:
         print(f"recording: {summary.recovered_note}", file=sys.stderr)
     from romeo_sdk.app_plugins import load_app
 
     rerun = load_app(app_meta["app"]).episode(app_meta, overrides, progress=True)
-    robot_name = summary.metadata.get("romeo", {}).get("robot", "romeo")
     query = "&".join(f"{k}={v}" for k, v in (("speed", args.speed), ("tolerance", args.tolerance)) if v)
     uri = f"replay:{args.file}" + (f"?{query}" if query else "")
     runs = []
@@ -106,6 +109,28 @@ def run(args: argparse.Namespace) -> int:
     if args.check:
         return 0 if all_same and agree else 1
     return 0 if first.result is not None and first.result.success and agree else 1
+
+
+def replay_profile(file: str, given: str | None, recorded: str | None) -> str:
+    """The profile (name or TOML path) to re-run ``file`` on, checked before the app runs.
+
+    The replay backend refuses a profile other than the recorded one; this
+    says so with the names of both, and tells where a profile that is not
+    installed here must come from (``--profile PATH``).
+    """
+    from romeo_sdk.errors import ProfileError
+    from romeo_sdk.profiles import available_profiles, load_profile
+
+    if given is None:
+        if (recorded or "romeo") not in available_profiles():
+            raise ProfileError(f"{file} was recorded on robot profile '{recorded}', which is not installed here: "
+                               f"give its TOML file with --profile PATH")
+        return recorded or "romeo"
+    name = load_profile(given).name
+    if recorded is not None and name != recorded:
+        raise ProfileError(f"{file} was recorded on robot profile '{recorded}', but --profile {given} is "
+                           f"'{name}': give that profile's name or TOML file, or leave --profile out")
+    return given
 
 
 @dataclass

@@ -22,6 +22,7 @@ from typing import Any
 
 from romeo_sdk.errors import RomeoError
 from romeo_sdk.recording.compare import ReplayReport
+from romeo_sdk.recording.recorder import RecordingError
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -63,6 +64,8 @@ def run(args: argparse.Namespace) -> int:
         raise RomeoError(f"--repeat takes a number of re-runs, 1 or more, not {args.repeat}")
     overrides = parse_overrides(args.set)
     summary = summarize(args.file)
+    if summary.metadata_problem:  # refused before anything runs on it (a clock that never advances, say)
+        raise RecordingError(summary.metadata_problem)
     app_meta = summary.metadata.get("romeo.app")
     if not app_meta or not app_meta.get("app"):
         raise RomeoError(f"{args.file} holds no app run to replay (no romeo.app metadata naming the app); "

@@ -3,7 +3,10 @@
 A complete file has a summary section (channels, schemas, counts). A file cut
 short by SIGKILL has none: it is then streamed record by record, with CRCs
 checked, up to the last complete chunk, and the summary says what was
-recovered. Nothing is unpickled or evaluated; a recording is untrusted input.
+recovered; a damaged chunk is skipped and the summary says which log times it
+held. Metadata that makes no sense is shown, with why (``metadata_problem``),
+rather than refused: inspecting a damaged file is how one finds what is wrong
+with it. Nothing is unpickled or evaluated; a recording is untrusted input.
 """
 
 from __future__ import annotations
@@ -11,7 +14,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from romeo_sdk.recording.reader import RecordStream
+from romeo_sdk.recording.reader import RecordStream, check_metadata
 from romeo_sdk.recording.recorder import RecordingError
 
 
@@ -26,6 +29,7 @@ class RecordingSummary:
     end_s: float | None = None
     metadata: dict[str, dict[str, str]] = field(default_factory=dict)
     recovered_note: str = ""
+    metadata_problem: str = ""  # why the metadata makes no sense ("" when it does): a replay refuses it
 
     @property
     def duration_s(self) -> float:
@@ -39,7 +43,7 @@ class RecordingSummary:
         return {"path": self.path, "bytes": self.bytes, "complete": self.complete, "messages": self.messages,
                 "start_s": self.start_s, "end_s": self.end_s, "duration_s": self.duration_s,
                 "channels": self.channels, "metadata": self.metadata, "dropped_messages": self.dropped(),
-                "recovered_note": self.recovered_note}
+                "recovered_note": self.recovered_note, "metadata_problem": self.metadata_problem}
 
 
 def summarize(path: str | Path) -> RecordingSummary:
@@ -69,6 +73,10 @@ def summarize(path: str | Path) -> RecordingSummary:
     out.messages = sum(counts.values())
     if not out.channels and not out.complete:
         raise RecordingError(f"{stream.path}: nothing readable ({out.recovered_note})")
+    try:
+        check_metadata(out.metadata, stream.path)
+    except RecordingError as e:
+        out.metadata_problem = str(e)
     return out
 
 
@@ -77,6 +85,8 @@ def render(s: RecordingSummary) -> str:
              f"{s.messages} messages over {s.duration_s:.2f} s"]
     if s.recovered_note:
         lines.append(f"  recovered: {s.recovered_note}")
+    if s.metadata_problem:
+        lines.append(f"  METADATA REFUSED: {s.metadata_problem}")
     width = max((len(t) for t in s.channels), default=5)
     for topic, c in sorted(s.channels.items()):
         lines.append(f"  {topic:<{width}}  {c['schema']:<26} {c['encoding']:<9} {c['messages']:>7}")

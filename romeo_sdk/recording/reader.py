@@ -1,11 +1,14 @@
 """Reading a whole recording into time-indexed series: what the replay backend and ``romeo replay`` work from.
 
-The file is untrusted input. It is streamed record by record with CRCs
-checked (``stream_records``); a file cut short or corrupted is read up to the
-last complete chunk and ``note`` says what was recovered. Messages are decoded
-only with protobuf (Foxglove's schemas) and JSON (romeo's two schemas); a
-message that does not decode, or whose image size disagrees with its header,
-is skipped and counted, never trusted. Nothing is unpickled or evaluated.
+The file is untrusted input. It is walked record by record with CRCs checked
+(``salvage.McapWalk``); a damaged chunk is skipped and the others kept, a file
+cut short is read up to its last complete chunk, and ``note`` says which log
+times were lost. The metadata has no CRC and a replay trusts it (a clock step
+of -0.005 s froze the replay clock for good), so every value romeo writes is
+checked for type and range (``check_metadata``). Messages are decoded only with
+protobuf (Foxglove's schemas) and JSON (romeo's two schemas); a message that
+does not decode, or whose image size disagrees with its header, is skipped and
+counted, never trusted. Nothing is unpickled or evaluated.
 
 Frames are held in memory as their raw bytes (about 2 MB per VGA RGB-D frame),
 which suits episodes whose app reads the camera when it needs to.
@@ -15,7 +18,9 @@ from __future__ import annotations
 
 import bisect
 import json
-from collections.abc import Iterator
+import math
+import re
+from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -23,44 +28,41 @@ from typing import Any
 import numpy as np
 
 from romeo_sdk.recording.recorder import RecordingError
+from romeo_sdk.recording.salvage import MAGIC, RECORD_LIMIT, LostSpan, McapWalk, open_recording
 
-MAGIC = b"\x89MCAP0\r\n"
-RECORD_LIMIT = 512 * 1024 * 1024  # a corrupted length field must not make us allocate the moon
+__all__ = ["MAGIC", "RECORD_LIMIT", "RecordStream", "RecordedFrame", "Recording", "Series", "check_metadata"]
 
 
 class RecordStream:
-    """The records of an MCAP file in order, stopping quietly at the first broken one.
+    """The records of an MCAP file in order, damaged stretches skipped (``salvage.McapWalk``).
 
-    After iterating, ``complete`` says whether the footer was reached and ``note``
-    says where and why reading stopped, if it stopped early.
+    After iterating, ``complete`` says whether the file was whole (footer reached, nothing
+    damaged), ``note`` what was lost and why, and ``lost`` the stretches skipped with their log
+    times. A path that is no regular file (a directory, a FIFO, a device, /proc) is refused by
+    what it is, without reading from it.
     """
 
     def __init__(self, path: str | Path) -> None:
         self.path = Path(path)
-        if not self.path.is_file():
-            raise RecordingError(f"recording not found: {self.path}")
-        self.size = self.path.stat().st_size
-        with self.path.open("rb") as f:
-            if f.read(len(MAGIC)) != MAGIC:
-                raise RecordingError(f"{self.path} is not an MCAP file (no MCAP magic at its start)")
+        f, self.size = open_recording(self.path)
+        with f:
+            try:
+                magic = f.read(len(MAGIC))
+            except OSError as e:
+                raise RecordingError(f"cannot read {self.path}: {e.strerror}") from None
+        if magic != MAGIC:
+            raise RecordingError(f"{self.path} is not an MCAP file (no MCAP magic at its start)")
         self.complete = False
         self.note = ""
+        self.lost: list[LostSpan] = []
 
     def __iter__(self) -> Iterator[Any]:
-        from mcap.records import Footer
-        from mcap.stream_reader import StreamReader
-
-        with self.path.open("rb") as f:
-            try:
-                for rec in StreamReader(f, validate_crcs=True, record_size_limit=RECORD_LIMIT).records:
-                    if isinstance(rec, Footer):
-                        self.complete = True
-                    yield rec
-            except Exception as e:  # truncated or corrupted: keep what was read before
-                self.note = (f"the file ends or breaks near byte {f.tell()} of {self.size} "
-                             f"({type(e).__name__}); everything before it was recovered")
-        if not self.complete and not self.note:
-            self.note = "the file has no footer (the run did not finish); everything in it was recovered"
+        f, size = open_recording(self.path)
+        with f:
+            walk = McapWalk(f, size, self.path)
+            yield from walk.records()
+        self.note = walk.note()
+        self.complete, self.lost = walk.complete, walk.lost
 
 
 class Series:
@@ -120,6 +122,7 @@ class Recording:
     events: dict[str, list[tuple[int, str, str]]] = field(default_factory=dict)  # log name -> (ns, level, text)
     transforms: dict[str, list[tuple[int, tuple[float, ...]]]] = field(default_factory=dict)  # child -> pose
     skipped: dict[str, int] = field(default_factory=dict)  # topic -> messages that did not decode
+    lost: list[LostSpan] = field(default_factory=list)  # stretches of a damaged file that were skipped
 
     @property
     def duration_s(self) -> float:
@@ -158,10 +161,89 @@ class Recording:
         stream = RecordStream(path)
         out = cls(str(stream.path))
         _Decoder(out).run(stream)
-        out.complete, out.note = stream.complete, stream.note
+        out.complete, out.note, out.lost = stream.complete, stream.note, stream.lost
         if out.start_ns is None:
-            raise RecordingError(f"{stream.path}: no messages could be read ({stream.note or 'the file is empty'})")
+            why = stream.note or "the file is empty"
+            orphans = sum(n for k, n in out.skipped.items() if k.startswith("channel "))
+            if orphans:
+                why += f"; {orphans} messages were read whose channels were defined only in what was lost"
+            raise RecordingError(f"{stream.path}: no messages could be read ({why})")
+        check_metadata(out.metadata, stream.path)
         return out
+
+
+def _number(lo: float, hi: float, unit: str) -> Callable[[str], str]:
+    def check(raw: str) -> str:
+        try:
+            x = float(raw)
+        except ValueError:
+            x = math.nan
+        return "" if math.isfinite(x) and lo <= x <= hi else f"a number of {unit} in [{lo:g}, {hi:g}]"
+    return check
+
+
+def _count(raw: str) -> str:
+    return "" if raw.isdigit() and len(raw) <= 15 else "a count (digits, 0 or more)"
+
+
+def _seed(raw: str) -> str:
+    return "" if raw == "None" or re.fullmatch(r"-?\d{1,20}", raw) else "an integer seed or None"
+
+
+def _name(raw: str) -> str:
+    """A profile's or an app's name; not a path (a name is looked up where profiles and apps live)."""
+    ok = re.fullmatch(r"[^/\\\x00-\x1f\x7f]{1,100}", raw) and raw.strip() and not raw.endswith(".toml")
+    return "" if ok else "a name of up to 100 printable characters, not a path"
+
+
+def _json(kind: type, items: type | None = None) -> Callable[[str], str]:
+    what = {dict: "a JSON object", list: "a JSON list"}[kind] + (" of strings" if items is str else "")
+
+    def check(raw: str) -> str:
+        try:
+            value = json.loads(raw)
+        except ValueError:
+            return what
+        if not isinstance(value, kind):
+            return what
+        values = value.values() if isinstance(value, dict) else value
+        return "" if items is None or all(isinstance(v, items) for v in values) else what
+    return check
+
+
+# Every metadata value romeo writes, and what it must be; values it does not write (an app's own under
+# romeo.app, which the app checks, a later version's) are left alone
+METADATA_CHECKS: dict[tuple[str, str], Callable[[str], str]] = {
+    ("romeo", "clock_step"): _number(1e-5, 1.0, "seconds"),
+    ("romeo", "command_latency"): _number(0.0, 1.0, "seconds"),
+    ("romeo", "robot"): _name,
+    ("romeo", "seed"): _seed,
+    ("romeo", "sensor_frames"): _json(list, str),
+    ("romeo", "versions"): _json(dict, str),
+    ("romeo", "door_spec"): _json(dict),
+    ("romeo.stats", "written_messages"): _count,
+    ("romeo.stats", "dropped_messages"): _count,
+    ("romeo.app", "app"): _name,
+}
+
+
+def check_metadata(metadata: Mapping[str, Mapping[str, str]], path: str | Path = "the recording") -> None:
+    """RecordingError naming the first metadata value that makes no sense, what it is and what it must be.
+
+    Why refuse rather than guess: metadata has no CRC, and a replay runs on it. A clock step of
+    -0.005 s (an edit of one character) froze the replay clock, and ``romeo replay --check`` spun
+    at full CPU for good; a robot name that is a path would have loaded a profile from anywhere.
+    """
+    for (record, key), check in METADATA_CHECKS.items():
+        raw = metadata.get(record, {}).get(key)
+        if raw is None:
+            continue
+        expected = check(raw)
+        if expected:
+            shown = raw if len(raw) <= 60 else raw[:57] + "..."
+            raise RecordingError(f"{path}: metadata [{record}] {key} = {shown!r} makes no sense: it must be "
+                                 f"{expected}; the file is damaged or was edited (record the run again, or "
+                                 f"restore {key})")
 
 
 _PROTO = {
@@ -193,7 +275,10 @@ class _Decoder:
                 self.channels[r.id] = (r.topic, self.schemas.get(r.schema_id, ("", ""))[0], r.message_encoding)
             elif isinstance(r, Metadata):
                 self.rec.metadata[r.name] = dict(r.metadata)
-            elif isinstance(r, Message) and r.channel_id in self.channels:
+            elif isinstance(r, Message) and r.channel_id not in self.channels:  # defined in a chunk that was lost
+                key = f"channel {r.channel_id} (its definition was lost)"
+                self.rec.skipped[key] = self.rec.skipped.get(key, 0) + 1
+            elif isinstance(r, Message):
                 ns = int(r.log_time)
                 self.rec.start_ns = ns if self.rec.start_ns is None else min(self.rec.start_ns, ns)
                 self.rec.end_ns = ns if self.rec.end_ns is None else max(self.rec.end_ns, ns)

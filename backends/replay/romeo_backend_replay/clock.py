@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+import math
 import time
 
+from romeo_sdk.errors import CommandError
 from romeo_sdk.interfaces.clock import Clock
+from romeo_sdk.recording.recorder import RecordingError
 
 
 class ReplayClock(Clock):
@@ -15,9 +18,17 @@ class ReplayClock(Clock):
     it, so every instant the app asks about is the float it was when recorded.
     Otherwise time is the sum of the sleeps. ``speed`` > 0 paces the replay at
     that many times real time (0 runs as fast as the app computes).
+
+    A step that does not move time forward (0, negative, NaN, infinite) is
+    refused: every sleep would leave the clock where it was, and an app waiting
+    for time to pass would wait at full CPU for good.
     """
 
     def __init__(self, step: float | None, speed: float = 0.0) -> None:
+        if step is not None and not (math.isfinite(step) and step > 0):
+            raise RecordingError(f"the replay clock's step must be a positive number of seconds, not {step!r}: "
+                                 "with it time would never advance (the recording's clock_step is damaged; "
+                                 "record the run again)")
         self.step = step
         self.speed = speed
         self.steps = 0
@@ -36,6 +47,10 @@ class ReplayClock(Clock):
         return self.steps * self.step if self.step else self._t
 
     def sleep(self, dt: float) -> None:
+        """Time moves on by ``dt`` (not at all for 0 or less, as a deadline already past asks)."""
+        if not math.isfinite(dt):
+            raise CommandError(f"sleep takes a finite number of seconds, not {dt}: a NaN or infinite wait "
+                               "comes from a computation that went wrong")
         if self.step:
             n = round(dt / self.step)
             if dt > 0 and n == 0:

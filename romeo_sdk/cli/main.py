@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 
 from romeo_sdk.cli.signals import Interrupted, stop_on_signals
@@ -193,12 +194,25 @@ def cmd_eval_perception(args: argparse.Namespace) -> int:
     return run_perception_eval(args)
 
 
+EXIT_READER_GONE = 141  # 128 + SIGPIPE, as the shell reports a command a closed pipe stopped
+
+
 def main(argv: list[str] | None = None) -> int:
+    """Run one command: 0 or 1 as the command says, 2 for a RomeoError (one line on stderr), 130 on Ctrl-C,
+    143 on SIGTERM (cli/signals.py).
+
+    Output piped into a reader that stops early (``romeo inspect f | head -1``) ends the command quietly
+    with 141, what the shell reports for a command SIGPIPE stopped (``cat``'s, ``yes``'s), so a script
+    under ``set -o pipefail`` can still tell the output was cut. Why stdout is flushed here: a closed
+    pipe shows on the last write, which would otherwise come at exit, past every handler.
+    """
     args = build_parser().parse_args(argv)
     # the messages are written while a second signal is still ignored (signals.py)
     with stop_on_signals():
         try:
-            return int(args.fn(args) or 0)
+            code = int(args.fn(args) or 0)
+            sys.stdout.flush()
+            return code
         except RomeoError as e:
             print(f"romeo: error: {e}", file=sys.stderr)
             return 2
@@ -206,6 +220,30 @@ def main(argv: list[str] | None = None) -> int:
             name = e.name if isinstance(e, Interrupted) else "SIGINT"
             print(f"romeo: interrupted ({name}); the robot was stopped", file=sys.stderr)
             return e.exit_code if isinstance(e, Interrupted) else 130
+        except BrokenPipeError:
+            if not _reader_gone():  # a robot's socket, say: not ours to hide
+                raise
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # the exit's flush writes nowhere
+            return EXIT_READER_GONE
+
+
+def _reader_gone() -> bool:
+    """Whether stdout is a pipe (or socket) its reader has closed: poll says so at once, with POLLERR."""
+    import select
+    import stat
+
+    try:
+        fd = sys.stdout.fileno()
+        mode = os.fstat(fd).st_mode
+        if not (stat.S_ISFIFO(mode) or stat.S_ISSOCK(mode)):
+            return False
+        if not hasattr(select, "poll"):
+            return True
+        poller = select.poll()
+        poller.register(fd, select.POLLOUT)
+        return any(events & select.POLLERR for _, events in poller.poll(0))
+    except (OSError, ValueError):  # no stdout to speak of (closed, replaced)
+        return False
 
 
 if __name__ == "__main__":

@@ -20,15 +20,16 @@ import types
 import typing
 from dataclasses import fields
 from functools import cache
-from typing import TYPE_CHECKING, Any, Literal
+from typing import Any, Literal
 
 import numpy as np
 
 from romeo_sdk.errors import DoorSpecError
 from romeo_sdk.world.files import stl_problem
 
-if TYPE_CHECKING:
-    from romeo_sdk.world.door_spec import DoorSpec, HandleSpec
+# the spec is taken as it comes (a DoorSpec, its HandleSpec), not imported: door_spec imports this module
+DoorSpec = Any
+HandleSpec = Any
 
 #: field -> (lowest, highest, unit): the closed range ``DoorSpec.validate`` accepts
 RANGES: dict[str, tuple[float, float, str]] = {

@@ -39,7 +39,7 @@ def _door_until_moving(tmp_path: Path) -> tuple[subprocess.Popen, Path, Path]:
 
 def _assert_stopped_and_whole(rec: Path, err: Path, rc: int, want_rc: int, name: str) -> None:
     text = err.read_text(errors="replace")
-    assert rc == want_rc, text[-2000:]
+    assert rc == want_rc, f"exit {rc}: ...{text[-1500:]}"
     assert f"interrupted ({name}); the robot was stopped" in text
     assert "Traceback" not in text, text[-3000:]
     run = Recording.load(rec)

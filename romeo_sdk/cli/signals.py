@@ -63,11 +63,15 @@ def stop_on_signals() -> Iterator[None]:
     try:
         yield
     finally:
-        # after a signal the handler stays: the process is on its way out, and a second Ctrl-C between
-        # here and the exit would otherwise end it by SIGINT, as if the stop had not happened
         if not state["first"]:
             for s, h in previous.items():
                 signal.signal(s, h)
+        else:
+            # the process is on its way out, its clean-up done: a late signal must not end it by SIGINT as if
+            # the stop had not happened. Ignored rather than handled, because Python puts the default action
+            # back for a handler of its own as it shuts down (not for an ignored signal)
+            for s in HANDLED:
+                signal.signal(s, signal.SIG_IGN)
 
 
 __all__ = ["Interrupted", "stop_on_signals"]

@@ -53,6 +53,14 @@ def build_parser() -> argparse.ArgumentParser:
                          "baseline of the ratios (comma-separated: tiny, egl, raycast)")
     bs.add_argument("--json", help="write the figures here")
     bs.set_defaults(fn=cmd_bench)
+    bsf = bsub.add_parser("safety", help="random velocity commands against the safety layer (PyBullet, free "
+                          "space): joints past their limits and over their speeds, with and without its braking plan")
+    bsf.add_argument("--profile", default="romeo")
+    bsf.add_argument("--arm", default="right_arm")
+    bsf.add_argument("--seed", type=int, default=1)
+    bsf.add_argument("--commands", type=int, default=2000, help="random commands per variant (about 25/s)")
+    bsf.add_argument("--json", help="write the figures here")
+    bsf.set_defaults(fn=cmd_bench_safety)
     bc = bsub.add_parser("control", help="whole-body QP solve time (PlaCo vs OSQP) and the control tick")
     bc.add_argument("--backend", default="pybullet")
     bc.add_argument("--profile", default="romeo")
@@ -174,6 +182,12 @@ def cmd_bench_plane(args: argparse.Namespace) -> int:
     from romeo_sdk.bench_plane import run_bench_plane
 
     return run_bench_plane(args)
+
+
+def cmd_bench_safety(args: argparse.Namespace) -> int:
+    from romeo_sdk.bench_safety import run_bench_safety
+
+    return run_bench_safety(args)
 
 
 def cmd_bench_control(args: argparse.Namespace) -> int:

@@ -89,22 +89,51 @@ def to_vector(
 APPROACH_TICKS = 3.0
 
 
+def braking_speed(room: np.ndarray, accel: np.ndarray, reaction: float) -> np.ndarray:
+    """The highest speed from which a joint still stops within ``room``: it keeps going for ``reaction``
+    s (until the next command takes effect) and then brakes at ``accel``.
+
+    From ``v * T + v**2 / (2 a) = d``. A joint with no known acceleration (0) has no such bound.
+    """
+    a = np.where(accel > 0.0, accel, 1.0)
+    v = a * (np.sqrt(reaction * reaction + 2.0 * room / a) - reaction)
+    return np.where(accel > 0.0, v, np.inf)
+
+
 def limit_velocity(
-    v: np.ndarray, q: np.ndarray, limits: JointLimits, dt: float
+    v: np.ndarray, q: np.ndarray, limits: JointLimits, dt: float, held: np.ndarray | None = None
 ) -> np.ndarray:
     """Clamp to the velocity limits, then slow down near the position limits.
 
     Toward a limit the speed is at most ``distance / (APPROACH_TICKS * dt)``: the
-    joint closes in exponentially, so it arrives slowly and a real motor's lag
-    cannot carry it past. A joint already outside its (margined) range may only
-    move back inside.
+    joint closes in exponentially, so it arrives slowly. Where the limits know
+    the servos' braking acceleration, the speed is also held to what can still
+    stop at the limit (``braking_speed``, reacting two ticks late: the command
+    arrives a tick after ``q`` was read, and braking tick by tick costs about
+    another), and each command differs from the ``held`` one by at most
+    ``acceleration * dt``: a joint is slowed early enough from any allowed
+    speed, and no step flings it or its neighbours. On a robot with latency,
+    ``q`` should be where the joints will be once the commands in flight have
+    run (``SafeArm.expected_positions``). A joint already outside its
+    (margined) range may only move back inside.
     """
     # minimum/maximum rather than clip: the same bounds, without clip's per-call overhead (every tick)
     v = np.maximum(np.minimum(v, limits.velocity), -limits.velocity)
     horizon = APPROACH_TICKS * dt
-    v_max_up = np.maximum((limits.upper - q) / horizon, 0.0)
-    v_max_down = np.minimum((limits.lower - q) / horizon, 0.0)
-    return np.minimum(np.maximum(v, v_max_down), v_max_up)
+    if limits.acceleration is None:
+        v_max_up = np.maximum((limits.upper - q) / horizon, 0.0)
+        v_max_down = np.minimum((limits.lower - q) / horizon, 0.0)
+        return np.minimum(np.maximum(v, v_max_down), v_max_up)
+    a = limits.acceleration
+    if held is not None:
+        step = a * dt
+        v = np.where(a > 0.0, np.minimum(np.maximum(v, held - step), held + step), v)
+    room_up = np.maximum(limits.upper - q, 0.0)
+    room_down = np.maximum(q - limits.lower, 0.0)
+    reaction = 2.0 * dt
+    v_max_up = np.minimum(room_up / horizon, braking_speed(room_up, a, reaction))
+    v_max_down = np.minimum(room_down / horizon, braking_speed(room_down, a, reaction))
+    return np.minimum(np.maximum(v, -v_max_down), v_max_up)
 
 
 def clamp_positions(q: np.ndarray, limits: JointLimits) -> np.ndarray:

@@ -47,6 +47,11 @@ class GroundTruth(ABC):
     def self_collisions(self) -> list[tuple[str, str]]:
         """Pairs of the profile's self-collision links that touch right now (an evaluator's check)."""
 
+    def touching(self) -> bool:
+        """True while the robot touches anything of the world (door, wall, floor): a probe of the safety
+        layer counts only what the arm did on its own. A simulator that cannot say raises."""
+        raise NotImplementedError(f"{type(self).__name__} cannot say whether the robot touches the world")
+
     @abstractmethod
     def swing_clearance(self, angle: float) -> float:
         """How near (m) the door panel, swung open to ``angle`` rad, comes to the robot as it stands now.

@@ -9,12 +9,17 @@ import numpy as np
 
 @dataclass(frozen=True)
 class JointLimits:
-    """Per-joint limits, in the order of ``names``: rad and rad/s."""
+    """Per-joint limits, in the order of ``names``: rad, rad/s and rad/s^2.
+
+    ``acceleration`` is what the robot's servos can be trusted to brake at
+    (``None``: not known, no braking plan).
+    """
 
     names: tuple[str, ...]
     lower: np.ndarray
     upper: np.ndarray
     velocity: np.ndarray
+    acceleration: np.ndarray | None = None
 
     def __len__(self) -> int:
         return len(self.names)

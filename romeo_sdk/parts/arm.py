@@ -17,7 +17,9 @@ from romeo_sdk.profiles.profile import ArmSpec, ControlSpec
 
 def margined_limits(model: KinematicModel, names: tuple[str, ...], c: ControlSpec) -> JointLimits:
     lo, hi, vel = model.limits(names)
-    return JointLimits(names, lo + c.position_margin, hi - c.position_margin, vel * c.velocity_scale)
+    acc = np.array([c.acceleration_of(n) for n in names])
+    return JointLimits(names, lo + c.position_margin, hi - c.position_margin, vel * c.velocity_scale,
+                       acc if np.any(acc > 0.0) else None)
 
 
 class SafeArm(ArmChain):
@@ -56,7 +58,7 @@ class SafeArm(ArmChain):
             raise
         self._requested = v
         self._watchdog.feed(self._hw.clock.now())
-        return self._apply(self.state().position)
+        return self._apply(self._planning_positions())
 
     def stop(self) -> None:
         self._requested = np.zeros(len(self._names))
@@ -92,11 +94,19 @@ class SafeArm(ArmChain):
         if self._watchdog.expired(now):
             self.stop()
             return
-        if np.any(self._requested != 0.0):
-            self._apply(self.state().position)
+        # a joint still braking toward its request (or a held command near a limit) is re-limited each tick
+        if np.any(self._requested != 0.0) or np.any(self._held != self._requested):
+            self._apply(self._planning_positions())
+
+    def _planning_positions(self) -> np.ndarray:
+        """Where a braking plan starts from: where the joints will be once the commands in flight have run
+        (the reading itself on a robot without latency, or without a plan)."""
+        if self._limits.acceleration is None or self._latency <= 0.0:
+            return self.state().position
+        return self.expected_positions(self._latency)
 
     def _apply(self, q: np.ndarray) -> np.ndarray:
-        v = limit_velocity(self._requested, q, self._limits, self._dt)
+        v = limit_velocity(self._requested, q, self._limits, self._dt, self._held)
         if not np.array_equal(v, self._held):
             self._hold(v)
             self._hw.command_velocities(self._names, v)

@@ -34,6 +34,12 @@ class ControlSpec:
     watchdog_timeout: float
     position_margin: float
     velocity_scale: float
+    # rad/s^2 the servos brake at, for every joint unless ``accelerations`` names it (0: no braking plan)
+    acceleration: float = 0.0
+    accelerations: tuple[tuple[str, float], ...] = ()
+
+    def acceleration_of(self, joint: str) -> float:
+        return dict(self.accelerations).get(joint, self.acceleration)
 
 
 @dataclass(frozen=True)
@@ -292,6 +298,18 @@ def _head(name: str, h: dict[str, Any], source: str) -> HeadSpec:
     return HeadSpec(name, joints, **roles)
 
 
+def _control(c: dict, source: str) -> ControlSpec:
+    acc = c.get("accelerations", {})
+    spec = ControlSpec(float(c["tick"]), float(c["watchdog_timeout"]), float(c["position_margin"]),
+                       float(c["velocity_scale"]), float(c.get("acceleration", 0.0)),
+                       tuple((str(j), float(a)) for j, a in acc.items()))
+    for what, a in [("acceleration", spec.acceleration), *((f"accelerations.{j}", a) for j, a in spec.accelerations)]:
+        if not (math.isfinite(a) and a >= 0.0):
+            raise ProfileError(f"{source}: control.{what} = {a}: expected a braking acceleration >= 0 rad/s^2 "
+                               "(0: no braking plan)")
+    return spec
+
+
 def _naoqi(n: dict[str, Any], cameras: dict[str, CameraSpec], source: str) -> NaoqiSpec:
     try:
         idx = {int(k): str(v) for k, v in n.get("cameras", {}).items()}
@@ -352,8 +370,7 @@ def parse_profile(data: dict[str, Any], source: str = "<dict>") -> RobotProfile:
             name=_req(data, "name", source),
             model=ModelSpec(m["distribution"], m["urdf"], m["base_link"], m["floor_frame"],
                             tuple(m.get("sim_no_collision", ())), tuple(m.get("sim_frozen", ()))),
-            control=ControlSpec(float(c["tick"]), float(c["watchdog_timeout"]),
-                                float(c["position_margin"]), float(c["velocity_scale"])),
+            control=_control(c, source),
             arms=arms, grippers=grippers, heads=heads, cameras=cameras,
             postures={k: {j: float(v) for j, v in p.items()}
                       for k, p in data.get("postures", {}).items()},

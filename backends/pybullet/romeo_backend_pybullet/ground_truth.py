@@ -49,6 +49,10 @@ class PyBulletGroundTruth(GroundTruth):
     def latched(self) -> bool:
         return self._hw.world.latched
 
+    def touching(self) -> bool:
+        # contact points of the last step: a query of the simulation's own results, which changes nothing
+        return bool(self._hw.p.getContactPoints(bodyA=self._hw.robot))
+
     def T_world_base(self) -> np.ndarray:
         return self._hw.T_world_base.copy()
 

@@ -1,8 +1,9 @@
 """``romeo bench safety``: random velocity commands against the safety layer on PyBullet, in free space.
 
-The same seeded commands run twice in one process: through the profile's
-safety layer as it is, and through the same layer without its braking plan
-(no acceleration limits), the baseline. The figures are the worst joint past
+The same seeded commands run twice in one process: through the safety layer
+with a braking plan (the profile's, or the one ``--acceleration`` and
+``--joint-acceleration`` give), and through the same layer without it (no
+acceleration limits), the baseline. The figures are the worst joint past
 its URDF limit and the worst joint speed over its URDF velocity limit, and
 how many control ticks broke the issue's bounds (2 mrad, 1.1x), with the
 robot touching nothing (``romeo_sdk.testing.abuse``).
@@ -35,11 +36,33 @@ def _variant(profile, commands, arm: str, seed: int, label: str) -> tuple[dict, 
     return stats.to_dict(), time.perf_counter() - t0
 
 
+def _planned(prof, acceleration: float | None, joints: list[str]):
+    """The profile with the braking plan the command line gives (``--acceleration``, ``--joint-acceleration``)."""
+    from romeo_sdk.errors import RomeoError
+    from romeo_sdk.profiles.profile import control_spec
+
+    per = dict(prof.control.accelerations)
+    for item in joints:
+        name, _, value = item.partition("=")
+        try:
+            per[name] = float(value)
+        except ValueError:
+            raise RomeoError(f"--joint-acceleration {item!r}: expected JOINT=RAD_PER_S2") from None
+    raw = {"tick": prof.control.tick, "watchdog_timeout": prof.control.watchdog_timeout,
+           "position_margin": prof.control.position_margin, "velocity_scale": prof.control.velocity_scale,
+           "acceleration": prof.control.acceleration if acceleration is None else acceleration, "accelerations": per}
+    control = control_spec(raw, "the command line")
+    if control.acceleration <= 0.0 and not any(a > 0.0 for _, a in control.accelerations):
+        raise RomeoError(f"profile '{prof.name}' has no braking plan ([control] acceleration is 0): give one with "
+                         "--acceleration RAD_PER_S2 (and --joint-acceleration JOINT=RAD_PER_S2)")
+    return dataclasses.replace(prof, control=control)
+
+
 def run_bench_safety(args) -> int:
     from romeo_sdk.profiles.profile import load_profile
     from romeo_sdk.testing.abuse import random_commands
 
-    prof = load_profile(args.profile)
+    prof = _planned(load_profile(args.profile), args.acceleration, args.joint_acceleration or [])
     n_joints = len((*prof.arms[args.arm].joints, *prof.arms[args.arm].whole_body_joints))
     commands = random_commands(np.random.default_rng(args.seed), n_joints, args.commands)
     bare = dataclasses.replace(prof, control=dataclasses.replace(prof.control, acceleration=0.0, accelerations=()))

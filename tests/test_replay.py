@@ -142,7 +142,8 @@ def test_replay_answers_in_recorded_time_and_compares_commands(short_recording):
         arm.command_velocities({"RElbowYaw": -0.3})  # not what was recorded (the next was the final stop)
     report = r.hardware.replay_report()
     vel = next(s for s in report.streams if s.name == "commands/velocities")
-    assert vel.departures >= 1 and vel.first_departure.startswith("#1 ") and not report.ok
+    # the first command that departs is that last one, not any before it
+    assert vel.departures >= 1 and "velocities command at 0.5000 s" in vel.first_departure and not report.ok
 
 
 def test_replay_past_the_end_is_a_clear_error(short_recording):

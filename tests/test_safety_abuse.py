@@ -8,21 +8,43 @@ than 2 mrad past a URDF limit, nor faster than 1.1x its URDF velocity limit.
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from romeo_sdk import open_robot
+from romeo_sdk.profiles.profile import control_spec, load_profile
 from romeo_sdk.testing.abuse import AbuseCommand, free_space, random_commands, run_abuse
 
 N_JOINTS = 8  # ROMEO's right arm and TrunkYaw
 
 
+# the plan under test: every joint braking at 20 rad/s^2, the light wrists at 200 (romeo bench safety measured it)
+PLAN = {"acceleration": 20.0, "accelerations": {f"{s}Wrist{j}": 200.0 for s in "RL" for j in ("Roll", "Yaw", "Pitch")}}
+
+
 @pytest.fixture(scope="module")
 def robot():
-    with open_robot("pybullet", world=free_space(3), seed=7) as r:
+    base = load_profile("romeo")
+    c = base.control
+    table = {"tick": c.tick, "watchdog_timeout": c.watchdog_timeout, "position_margin": c.position_margin,
+             "velocity_scale": c.velocity_scale, **PLAN}
+    control = control_spec(table, "the test")
+    with open_robot("pybullet", profile=dataclasses.replace(base, control=control), world=free_space(3),
+                    seed=7) as r:
         yield r
+
+
+def _from_ready(robot) -> None:
+    """Each example starts from the same state: the arm stopped at its ready posture."""
+    arm = robot.right_arm
+    arm.stop()
+    ready = robot.profile.posture("ready", arm.joint_names)
+    robot.ground_truth.set_joint_positions({n: ready.get(n, 0.0) for n in arm.joint_names})
+    robot.clock.sleep(0.1)
 
 
 @st.composite
@@ -38,6 +60,7 @@ def velocity_command(draw) -> AbuseCommand:
 @given(st.lists(velocity_command(), min_size=4, max_size=12))
 def test_random_velocity_commands_keep_every_joint_within_its_limits(robot, commands):
     assert len(robot.right_arm.joint_names) == N_JOINTS
+    _from_ready(robot)
     stats = run_abuse(robot, "right_arm", commands)
     assert stats.touching_samples == 0, "the arm touched the world: the probe is not in free space"
     assert stats.over_past_limit == 0, stats.past_limit
@@ -49,6 +72,7 @@ def test_random_velocity_commands_keep_every_joint_within_its_limits(robot, comm
                                        "stopped at once flings a light wrist joint past 1.1x its speed limit")
 def test_stops_and_watchdog_silences_keep_every_joint_under_its_speed_limit(robot):
     commands = random_commands(np.random.default_rng(1), N_JOINTS, 1500)[1200:1300]
+    _from_ready(robot)
     stats = run_abuse(robot, "right_arm", commands)
     assert stats.over_past_limit == 0, stats.past_limit
     assert stats.over_speed == 0, stats.speed_ratio

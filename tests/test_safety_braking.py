@@ -15,7 +15,7 @@ import pytest
 from romeo_sdk.control.safety import braking_speed, limit_velocity
 from romeo_sdk.errors import ProfileError
 from romeo_sdk.interfaces.joints import JointLimits
-from romeo_sdk.profiles.profile import _control
+from romeo_sdk.profiles.profile import control_spec
 
 DT = 0.01
 
@@ -75,11 +75,11 @@ def test_a_joint_driven_at_its_limit_stops_before_it(accel, latency):
 
 def test_a_profile_acceleration_must_be_a_number_zero_or_above():
     base = {"tick": 0.01, "watchdog_timeout": 0.1, "position_margin": 0.02, "velocity_scale": 0.9}
-    spec = _control({**base, "acceleration": 20.0, "accelerations": {"RWristYaw": 200.0}}, "t.toml")
+    spec = control_spec({**base, "acceleration": 20.0, "accelerations": {"RWristYaw": 200.0}}, "t.toml")
     assert spec.acceleration_of("RWristYaw") == 200.0 and spec.acceleration_of("RElbowYaw") == 20.0
     assert dataclasses.replace(spec, acceleration=0.0).acceleration_of("X") == 0.0
     for bad in (-1.0, float("nan"), float("inf")):
         with pytest.raises(ProfileError, match=r"control\.acceleration"):
-            _control({**base, "acceleration": bad}, "t.toml")
+            control_spec({**base, "acceleration": bad}, "t.toml")
     with pytest.raises(ProfileError, match=r"control\.accelerations\.RWristYaw"):
-        _control({**base, "accelerations": {"RWristYaw": -5.0}}, "t.toml")
+        control_spec({**base, "accelerations": {"RWristYaw": -5.0}}, "t.toml")

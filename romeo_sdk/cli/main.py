@@ -59,6 +59,10 @@ def build_parser() -> argparse.ArgumentParser:
     bsf.add_argument("--arm", default="right_arm")
     bsf.add_argument("--seed", type=int, default=1)
     bsf.add_argument("--commands", type=int, default=2000, help="random commands per variant (about 25/s)")
+    bsf.add_argument("--acceleration", type=float, help="rad/s^2 the plan brakes every joint at (default: the "
+                     "profile's [control] acceleration)")
+    bsf.add_argument("--joint-acceleration", action="append", metavar="JOINT=A",
+                     help="one joint's braking acceleration (repeat for more)")
     bsf.add_argument("--json", help="write the figures here")
     bsf.set_defaults(fn=cmd_bench_safety)
     bc = bsub.add_parser("control", help="whole-body QP solve time (PlaCo vs OSQP) and the control tick")

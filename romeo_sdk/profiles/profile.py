@@ -298,7 +298,8 @@ def _head(name: str, h: dict[str, Any], source: str) -> HeadSpec:
     return HeadSpec(name, joints, **roles)
 
 
-def _control(c: dict, source: str) -> ControlSpec:
+def control_spec(c: dict, source: str) -> ControlSpec:
+    """The ``[control]`` table (a dict as TOML gives it) as a ``ControlSpec``, its accelerations checked."""
     acc = c.get("accelerations", {})
     spec = ControlSpec(float(c["tick"]), float(c["watchdog_timeout"]), float(c["position_margin"]),
                        float(c["velocity_scale"]), float(c.get("acceleration", 0.0)),
@@ -370,7 +371,7 @@ def parse_profile(data: dict[str, Any], source: str = "<dict>") -> RobotProfile:
             name=_req(data, "name", source),
             model=ModelSpec(m["distribution"], m["urdf"], m["base_link"], m["floor_frame"],
                             tuple(m.get("sim_no_collision", ())), tuple(m.get("sim_frozen", ()))),
-            control=_control(c, source),
+            control=control_spec(c, source),
             arms=arms, grippers=grippers, heads=heads, cameras=cameras,
             postures={k: {j: float(v) for j, v in p.items()}
                       for k, p in data.get("postures", {}).items()},

@@ -89,7 +89,7 @@ def run_bench_safety(args) -> int:
     for k, v in figures.items():
         print(f"{k:34s} {v:.4g}" if isinstance(v, float) else f"{k:34s} {v}")
     if args.json:
-        print(f"wrote {write_figures(args.json, figures)}")
+        write_figures(args.json, figures)
     return 0
 
 

@@ -12,6 +12,7 @@ from collections.abc import Mapping
 from typing import Any
 
 from romeo_sdk.app_plugins import AppPlugin, CommandGroups, EpisodeRunner
+from romeo_sdk.cli.arguments import seed as seed_arg
 from romeo_sdk.evaluation.executor import add_executor_arguments
 
 
@@ -38,7 +39,7 @@ class DoorOpeningPlugin(AppPlugin):
         de = groups.eval.add_parser("door", help="the door app on N random doors, judged from ground truth "
                                                  "(JSON + PNG)")
         de.add_argument("--doors", type=int, default=20)
-        de.add_argument("--seed", type=int, default=0)
+        de.add_argument("--seed", type=seed_arg, default=0)
         de.add_argument("--workers", type=int, default=2,
                         help="parallel processes (with --executor ray and no --address: the local cluster's CPUs)")
         add_executor_arguments(de)

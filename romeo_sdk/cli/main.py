@@ -6,6 +6,7 @@ import argparse
 import os
 import sys
 
+from romeo_sdk.cli.arguments import seed as seed_arg
 from romeo_sdk.cli.signals import Interrupted, stop_on_signals
 from romeo_sdk.errors import RomeoError
 from romeo_sdk.evaluation.executor import add_executor_arguments
@@ -45,7 +46,7 @@ def build_parser() -> argparse.ArgumentParser:
     bsub = bp.add_subparsers(dest="bench", required=True)
     bs = bsub.add_parser("sim", help="simulated RGB-D rate and real-time factor")
     bs.add_argument("--backend", default="pybullet")
-    bs.add_argument("--door-seed", type=int, default=0)
+    bs.add_argument("--door-seed", type=seed_arg, default=0)
     bs.add_argument("--frames", type=int, default=30, help="frames per resolution")
     bs.add_argument("--sim-seconds", type=float, default=5.0, help="length of the real-time-factor run")
     bs.add_argument("--renderers", default="tiny,egl,raycast",
@@ -57,7 +58,7 @@ def build_parser() -> argparse.ArgumentParser:
                           "space): joints past their limits and over their speeds, with and without its braking plan")
     bsf.add_argument("--profile", default="romeo")
     bsf.add_argument("--arm", default="right_arm")
-    bsf.add_argument("--seed", type=int, default=1)
+    bsf.add_argument("--seed", type=seed_arg, default=1)
     bsf.add_argument("--commands", type=int, default=2000, help="random commands per variant (about 25/s)")
     bsf.add_argument("--acceleration", type=float, help="rad/s^2 the plan brakes every joint at (default: the "
                      "profile's [control] acceleration)")
@@ -68,19 +69,19 @@ def build_parser() -> argparse.ArgumentParser:
     bc = bsub.add_parser("control", help="whole-body QP solve time (PlaCo vs OSQP) and the control tick")
     bc.add_argument("--backend", default="pybullet")
     bc.add_argument("--profile", default="romeo")
-    bc.add_argument("--seed", type=int, default=0)
+    bc.add_argument("--seed", type=seed_arg, default=0)
     bc.add_argument("--solves", type=int, default=2000, help="QP solves per solver")
     bc.add_argument("--ticks", type=int, default=500, help="control ticks on the backend")
     bc.add_argument("--json", help="write the figures here")
     bc.set_defaults(fn=cmd_bench_control)
     br = bsub.add_parser("record", help="recording's cost per control tick, and file size")
     br.add_argument("--backend", default="pybullet")
-    br.add_argument("--seed", type=int, default=0)
+    br.add_argument("--seed", type=seed_arg, default=0)
     br.add_argument("--seconds", type=float, default=80.0, help="simulated seconds of the loop, all blocks")
     br.add_argument("--block", type=float, default=1.0, help="simulated seconds per block, recorded or not")
     br.add_argument("--camera-hz", type=float, default=15.0)
     br.add_argument("--repeats", type=int, default=3, help="timed replays of the episode")
-    br.add_argument("--door-seed", type=int, default=109, help="the door episode recorded and replayed")
+    br.add_argument("--door-seed", type=seed_arg, default=109, help="the door episode recorded and replayed")
     br.add_argument("--episodes", choices=("both", "open_close", "open"), default="both",
                     help="which door episodes are recorded and replayed (open then close, the opening alone)")
     br.add_argument("--app", default="door_opening", help="the installed app whose episode is recorded and replayed")
@@ -91,7 +92,7 @@ def build_parser() -> argparse.ArgumentParser:
     bpl.add_argument("--views", type=int, default=20, help="door views (each a random door in PyBullet)")
     bpl.add_argument("--repeats", type=int, default=10, help="searches per view and method, interleaved")
     bpl.add_argument("--busy", type=int, default=2, help="threads keeping the machine busy meanwhile")
-    bpl.add_argument("--seed", type=int, default=0)
+    bpl.add_argument("--seed", type=seed_arg, default=0)
     bpl.add_argument("--json", help="write the figures here")
     bpl.set_defaults(fn=cmd_bench_plane)
 
@@ -116,7 +117,7 @@ def build_parser() -> argparse.ArgumentParser:
     esub = ep.add_subparsers(dest="eval", required=True)
     pe = esub.add_parser("perception", help="handle localization on random rendered door views")
     pe.add_argument("--views", type=int, default=100, help="number of views (each a new random door)")
-    pe.add_argument("--seed", type=int, default=0)
+    pe.add_argument("--seed", type=seed_arg, default=0)
     pe.add_argument("--method", choices=["ours", "seed", "both"], default="ours",
                     help="ours, the 2017 seed pipeline, or both side by side on the same frames")
     pe.add_argument("--noise", choices=["sr300", "none"], default="sr300", help="depth noise model")
@@ -134,7 +135,7 @@ def build_parser() -> argparse.ArgumentParser:
     pe.set_defaults(fn=cmd_eval_perception)
     se = esub.add_parser("servo", help="PBVS convergence from random starts to random handle offsets")
     se.add_argument("--starts", type=int, default=50)
-    se.add_argument("--seed", type=int, default=0)
+    se.add_argument("--seed", type=seed_arg, default=0)
     se.add_argument("--timeout", type=float, default=5.0, help="simulated seconds per run")
     se.add_argument("--gain", type=float, nargs=3, default=[1.5, 0.12, 8.0], metavar=("L0", "LINF", "SLOPE"),
                     help="adaptive gain lambda(0), lambda(inf), lambda'(0) (default: 2017's 1.5 0.12 8)")

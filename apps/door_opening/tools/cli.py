@@ -7,16 +7,17 @@ import sys
 from collections.abc import Mapping
 from typing import Any
 
+from romeo_sdk.cli.arguments import seed as seed_arg
 from romeo_sdk.errors import RomeoError
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--backend", default="pybullet", help="backend URI: pybullet, replay:FILE.mcap, naoqi://HOST:PORT")
     g = p.add_mutually_exclusive_group()
-    g.add_argument("--door-seed", type=int, default=0, help="random door from this seed (simulation)")
+    g.add_argument("--door-seed", type=seed_arg, default=0, help="random door from this seed (simulation)")
     g.add_argument("--door", help="a DoorSpec JSON file (e.g. a failing door from romeo eval door)")
     p.add_argument("--handles", help="folder of mesh-handle folders to mix into random doors")
-    p.add_argument("--seed", type=int, default=None, help="backend seed (default: the door seed)")
+    p.add_argument("--seed", type=seed_arg, default=None, help="backend seed (default: the door seed)")
     p.add_argument("--close", action="store_true", help="close the door again after opening it")
     p.add_argument("--arm", help="the profile's arm to use, e.g. right_arm (default: the arm on the side of the "
                                  "hinge the robot perceives)")
@@ -91,6 +92,10 @@ def run(args: argparse.Namespace) -> int:
         overrides["arm"] = args.arm
     config = DoorAppConfig.for_robot("romeo").with_overrides(overrides, where="--set")
     uri, sim = _backend_uri(args)
+    if args.door and not sim and not args.write_door:
+        raise RomeoError(f"--door {args.door}: a DoorSpec builds a simulated door, and {args.backend} brings its own "
+                         f"(a NAOqi stub serves one: romeo naoqi-stub --door {args.door}); drop --door, or use "
+                         "--backend pybullet")
     if args.write_door:
         door_from_args(args).save(args.write_door)
         print(f"wrote {args.write_door} (romeo naoqi-stub --door {args.write_door} serves it)")

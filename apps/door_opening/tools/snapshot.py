@@ -6,14 +6,16 @@ import argparse
 import sys
 from pathlib import Path
 
+from romeo_sdk.cli.arguments import seed as seed_arg
+
 
 def add_arguments(sp: argparse.ArgumentParser) -> None:
     sp.add_argument("--backend", default="pybullet", help="backend URI (default: pybullet)")
     g = sp.add_mutually_exclusive_group()
-    g.add_argument("--door-seed", type=int, default=0, help="random door from this seed")
+    g.add_argument("--door-seed", type=seed_arg, default=0, help="random door from this seed")
     g.add_argument("--door", help="a DoorSpec JSON file")
     sp.add_argument("--handles", help="folder of mesh-handle folders to mix into random doors")
-    sp.add_argument("--seed", type=int, default=0, help="backend seed (sensor noise)")
+    sp.add_argument("--seed", type=seed_arg, default=0, help="backend seed (sensor noise)")
     sp.add_argument("--resolution", default="vga", help="camera resolution (vga, qvga)")
     sp.add_argument("--arm-rest", action="store_true", help="leave the arm at rest")
     sp.add_argument("--out", default="out/snapshot", help="output folder")

@@ -9,6 +9,7 @@ import sys
 import threading
 from functools import partial
 
+from romeo_sdk.cli.arguments import seed as seed_arg
 from romeo_sdk.errors import CommandError, RomeoError
 from romeo_sdk.model import KinematicModel
 from romeo_sdk.profiles.profile import load_profile
@@ -26,10 +27,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="pybullet (the door scene; any pybullet URI, e.g. pybullet?renderer=egl) or kinematic "
                         "(no physics, a flat wall for a camera: the fast world for tests)")
     g = p.add_mutually_exclusive_group()
-    g.add_argument("--door-seed", type=int, default=0, help="the door DoorSpec.random draws from this seed")
+    g.add_argument("--door-seed", type=seed_arg, default=0, help="the door DoorSpec.random draws from this seed")
     g.add_argument("--door", help="a DoorSpec JSON file (romeo door --write-door FILE writes the door "
                                   "romeo door runs on)")
-    p.add_argument("--seed", type=int, default=None, help="simulator seed (default: the door's)")
+    p.add_argument("--seed", type=seed_arg, default=None, help="simulator seed (default: the door's)")
     p.add_argument("--profile", default="romeo", help="the robot profile to serve")
 
 

@@ -78,6 +78,7 @@ def run_bench_safety(args) -> int:
         figures[f"speed_ratio_joint{name}"] = d["speed_ratio"]["joint"]
         figures[f"ticks_past_limit{name}"] = d["samples_past_limit"]
         figures[f"ticks_over_speed{name}"] = d["samples_over_speed"]
+        figures[f"ticks_breaking_a_bound_near_a_stop{name}"] = d["samples_breaking_a_bound_near_a_stop"]
         figures[f"ticks{name}"] = d["samples"]
         figures[f"ticks_touching{name}"] = d["touching_samples"]
         figures[f"seconds{name}"] = t

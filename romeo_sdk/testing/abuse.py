@@ -25,6 +25,8 @@ from romeo_sdk.world.door_spec import DoorSpec
 KINDS = ("velocity", "stop", "silence")
 # ticks after a contact still counted as touching: a joint the world pushed is still on its way back
 AFTER_TOUCH_TICKS = 20
+# ticks after an immediate stop in which a bound broken is counted as the stop's (the servos settle in about these)
+AFTER_STOP_TICKS = 10
 
 
 def free_space(seed: int = 3) -> DoorSpec:
@@ -64,6 +66,9 @@ class AbuseStats:
     past_limit_touching: Worst = field(default_factory=Worst)  # the same while touching the world
     over_past_limit: int = 0  # contact-free samples past a limit by more than ``past_tolerance``
     over_speed: int = 0  # contact-free samples over ``speed_tolerance`` times a velocity limit
+    # of those samples (past a limit or over speed), how many came within AFTER_STOP_TICKS of an immediate stop
+    # (a stop() or the watchdog ending a silence): what a braking plan cannot shape
+    near_stop: int = 0
 
     def to_dict(self) -> dict:
         def w(x: Worst) -> dict:
@@ -72,7 +77,8 @@ class AbuseStats:
         return {"commands": self.commands, "samples": self.samples, "touching_samples": self.touching_samples,
                 "past_limit_rad": w(self.past_limit), "speed_ratio": w(self.speed_ratio),
                 "past_limit_rad_touching": w(self.past_limit_touching),
-                "samples_past_limit": self.over_past_limit, "samples_over_speed": self.over_speed}
+                "samples_past_limit": self.over_past_limit, "samples_over_speed": self.over_speed,
+                "samples_breaking_a_bound_near_a_stop": self.near_stop}
 
 
 def random_commands(rng: np.random.Generator, n_joints: int, count: int) -> list[AbuseCommand]:
@@ -105,6 +111,8 @@ def run_abuse(robot: Robot, arm_name: str, commands: Sequence[AbuseCommand],
     tick = robot.profile.control.tick
     stats = AbuseStats()
     last_touch = -AFTER_TOUCH_TICKS - 1
+    last_stop = -AFTER_STOP_TICKS - 1
+    watchdog_ticks = round(robot.profile.control.watchdog_timeout / tick)
     for c_i, cmd in enumerate(commands):
         stats.commands += 1
         v = np.zeros(len(names))
@@ -112,14 +120,17 @@ def run_abuse(robot: Robot, arm_name: str, commands: Sequence[AbuseCommand],
             v[list(cmd.joints)] = np.asarray(cmd.speeds) * vel[list(cmd.joints)]
         elif cmd.kind == "stop":
             arm.stop()
-        for _ in range(max(1, cmd.ticks)):
+        for k in range(max(1, cmd.ticks)):
             if cmd.kind == "velocity":
                 arm.command_velocities(v)
+            if (cmd.kind == "stop" and k == 0) or (cmd.kind == "silence" and k == watchdog_ticks):
+                last_stop = stats.samples
             clock.sleep(tick)
             if gt.touching():
                 last_touch = stats.samples
             touched = stats.samples - last_touch <= AFTER_TOUCH_TICKS
-            _sample(stats, arm.state(), names, lo, hi, vel, touched, c_i, past_tolerance, speed_tolerance)
+            bad = _sample(stats, arm.state(), names, lo, hi, vel, touched, c_i, past_tolerance, speed_tolerance)
+            stats.near_stop += int(bad and stats.samples - 1 - last_stop <= AFTER_STOP_TICKS)
         if on_command is not None:
             on_command(1)
     arm.stop()
@@ -127,18 +138,21 @@ def run_abuse(robot: Robot, arm_name: str, commands: Sequence[AbuseCommand],
 
 
 def _sample(stats: AbuseStats, st, names, lo, hi, vel, touching: bool, c_i: int,
-            past_tolerance: float, speed_tolerance: float) -> None:
+            past_tolerance: float, speed_tolerance: float) -> bool:
+    """Count one tick; whether it broke a bound (free of contact)."""
     past = np.maximum(st.position - hi, lo - st.position)
     ratio = np.abs(st.velocity) / vel
     stats.samples += 1
     if touching:
         stats.touching_samples += 1
         stats.past_limit_touching.see(past, names, c_i)
-        return
+        return False
     stats.past_limit.see(past, names, c_i)
     stats.speed_ratio.see(ratio, names, c_i)
-    stats.over_past_limit += int(np.any(past > past_tolerance))
-    stats.over_speed += int(np.any(ratio > speed_tolerance))
+    over_past, over_speed = bool(np.any(past > past_tolerance)), bool(np.any(ratio > speed_tolerance))
+    stats.over_past_limit += int(over_past)
+    stats.over_speed += int(over_speed)
+    return over_past or over_speed
 
 
 __all__ = ["KINDS", "AbuseCommand", "AbuseStats", "free_space", "random_commands", "run_abuse"]

@@ -115,6 +115,9 @@ def test_a_killed_stub_is_connection_lost_and_the_exit_does_not_hang() -> None:
                 feed(arm, r.clock, v, 0.1)
                 outcome["moved"] = True
                 stub.kill()
+                # past one robot cycle: within it a read is the cycle's reading (sensors change no faster), and a
+                # command equal to the one held sends nothing, so neither would meet the dead link yet
+                time.sleep(3 * r.profile.naoqi.cycle)
                 calls = {
                     "command": lambda: arm.command_velocities(v),
                     "read": arm.positions,

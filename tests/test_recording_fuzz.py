@@ -30,6 +30,7 @@ from romeo_sdk.errors import CommandError
 from romeo_sdk.recording.inspect import summarize
 from romeo_sdk.recording.reader import Recording, RecordStream
 from romeo_sdk.recording.recorder import RecordingError
+from tests.recorded_runs import record_arm_run
 
 pytestmark = pytest.mark.xdist_group("recording_fuzz")
 ROOT = Path(__file__).resolve().parents[1]
@@ -84,15 +85,7 @@ def base(tmp_path_factory) -> Base:
     path = tmp_path_factory.mktemp("fuzz") / "base.mcap"
     with pytest.MonkeyPatch.context() as mp:
         mp.setattr(recorder, "CHUNK_SECONDS", 0.25)
-        with open_robot("pybullet", seed=3, record=path) as r:
-            r.camera.set_resolution("qvga")
-            r.events.add_metadata("romeo.app", {"app": "door_opening"})
-            for i in range(300):
-                r.right_arm.command_velocities({"RElbowYaw": 0.3 if i < 100 else 0.0})
-                r.right_hand.aperture()
-                r.clock.sleep(0.01)
-                if i % 25 == 0:
-                    r.camera.read()
+        record_arm_run(path, ticks=300, camera_every=25, app="door_opening")
     chunks, topics, summary_start = _chunks_by_mcap(path)
     assert len(chunks) >= 10
     return Base(path, path.read_bytes(), chunks, topics, summary_start)

@@ -13,6 +13,7 @@ from romeo_sdk import open_robot
 from romeo_sdk.cli.main import main
 from romeo_sdk.errors import CommandError, ReplayEndedError, RomeoError
 from romeo_sdk.recording.reader import Recording
+from tests.recorded_runs import record_arm_run
 from tests.test_door_app import door as door_spec
 
 # the module fixture is built once: every test of this file runs in one pytest-xdist worker
@@ -33,16 +34,7 @@ def episode(tmp_path_factory):
 @pytest.fixture(scope="module")
 def short_recording(tmp_path_factory):
     """Four seconds of arm, hand and camera (four chunks): small enough to cut and corrupt many times over."""
-    path = tmp_path_factory.mktemp("replay") / "short.mcap"
-    with open_robot("pybullet", seed=3, record=path) as r:
-        r.camera.set_resolution("qvga")
-        for i in range(400):
-            r.right_arm.command_velocities({"RElbowYaw": 0.3 if i < 100 else 0.0})
-            r.right_hand.aperture()
-            r.clock.sleep(0.01)
-            if i % 50 == 0:
-                r.camera.read()
-    return path
+    return record_arm_run(tmp_path_factory.mktemp("replay") / "short.mcap", ticks=400, camera_every=50)
 
 
 def test_the_app_re_runs_bit_for_bit_on_its_recording_ten_times_over(episode, tmp_path):

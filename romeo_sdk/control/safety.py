@@ -66,15 +66,13 @@ def to_vector(
             if n in command:
                 vec[i] = real_number(command[n], f"{what}: {n}")
         return vec
+    if isinstance(command, np.ndarray) and command.ndim != 1:
+        raise CommandError(f"{what}: expected a 1-D array of {len(names)} values, got shape {command.shape}")
     if isinstance(command, np.ndarray) and command.dtype.kind in "fiu":
-        # the control loops' own path, every tick: a numeric array converts as it always did
-        if command.ndim != 1:
-            raise CommandError(f"{what}: expected a 1-D array of {len(names)} values, got shape {command.shape}")
-        vec = np.asarray(command, dtype=float)
+        vec = np.asarray(command, dtype=float)  # the control loops' own path, every tick: as it always did
     elif isinstance(command, (list, tuple)) or (isinstance(command, np.ndarray) and command.dtype.kind == "O"):
         vec = np.array([real_number(x, f"{what}: {names[i] if i < len(names) else f'value {i}'}")
-                        for i, x in enumerate(np.asarray(command, dtype=object).reshape(-1)
-                                              if isinstance(command, np.ndarray) else command)], dtype=float)
+                        for i, x in enumerate(command)], dtype=float)
     else:
         raise CommandError(f"{what}: expected {len(names)} numbers ({', '.join(names)}) as a list, a 1-D "
                            f"array or a mapping, got {type(command).__name__} {_short(command)}")

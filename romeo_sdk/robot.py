@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from types import TracebackType
 from typing import TypeVar
 
@@ -56,15 +57,40 @@ class Robot:
         return self
 
     def stop(self) -> None:
-        """Stop every arm; hands keep their aperture (dropping a held door is worse)."""
+        """Stop every arm (braking, under a plan: see ``SafeArm.stop``); hands keep their aperture
+        (dropping a held door is worse)."""
         for arm in self.arms.values():
             arm.stop()
+
+    def _brake_and_halt(self) -> None:
+        """Stop the arms and, under a braking plan, let their ramps run out (at most the plan's longest
+        stop) before zeroing them: no tick follows a disconnect, so what is still braking then is halted."""
+        try:
+            self.stop()
+            ticks = math.ceil(max((a.braking_time() for a in self.arms.values()), default=0.0) / self.clock.tick)
+            for _ in range(ticks + 1):
+                if not any(a.braking for a in self.arms.values()):
+                    break
+                self.clock.sleep(self.clock.tick)
+        except ConnectionLostError:
+            raise
+        except Exception:  # a clock that fails now (a replay run out) must not keep the arms moving
+            pass
+        finally:
+            lost: ConnectionLostError | None = None
+            for arm in self.arms.values():
+                try:
+                    arm.halt()
+                except ConnectionLostError as e:
+                    lost = e
+            if lost is not None:
+                raise lost
 
     def disconnect(self) -> None:
         if not self._connected:
             return
         try:
-            self.stop()
+            self._brake_and_halt()
         except ConnectionLostError:
             # nothing reaches a robot that is gone: its own side stops the arm (a lost client's
             # commands run out there), and the error that lost it has been raised already

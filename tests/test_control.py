@@ -122,12 +122,18 @@ def test_scoped_settings_come_back_however_the_block_ends(wbc):
     goal = None
 
     def step() -> np.ndarray:
+        """The step once the arm is up to speed: the braking plan lets each step differ from the
+        velocities the arm holds by a tick's acceleration only."""
         nonlocal goal
         wbc.set_state(q)
         if goal is None:
             goal = wbc.T_base_tip()
             goal[0, 3] += 0.2  # far: the speed limit decides the step
-        return wbc.step_pose(goal, limit_speed=True).velocities
+        v = np.zeros(len(wbc.joint_names))
+        for _ in range(40):
+            wbc.set_state(q, held=v)
+            v = wbc.step_pose(goal, limit_speed=True).velocities
+        return v
 
     before = step()
     cfg0 = (wbc.config.max_linear_speed, wbc.config.return_speed, wbc.orientation_weight, wbc.posture_weight)
@@ -143,6 +149,25 @@ def test_scoped_settings_come_back_however_the_block_ends(wbc):
         with wbc.scoped(max_linear_speed=float("nan")):
             pass
     assert wbc.config.max_linear_speed == cfg0[0]
+
+
+def test_each_step_stays_within_a_tick_of_acceleration_of_what_the_arm_holds(wbc):
+    """The QP plans within the safety layer's braking plan, so the layer has nothing to cut."""
+    q = _ready(wbc)
+    wbc.set_state(q)
+    goal = wbc.T_base_tip()
+    goal[0, 3] += 0.2
+    a = wbc.accel
+    assert np.any(a > 0.0), "ROMEO's profile has a braking plan"
+    v = np.zeros(len(wbc.joint_names))
+    for _ in range(30):
+        wbc.set_state(q, held=v)
+        v1 = wbc.step_pose(goal, limit_speed=True).velocities
+        assert np.all(np.abs(v1 - v) <= a * wbc.dt + 1e-9), (v1 - v) / wbc.dt
+        v = v1
+    assert np.max(np.abs(v)) > 2 * np.min(a * wbc.dt)  # it came up to speed, tick by tick
+    with pytest.raises(ControlError, match="held velocities"):
+        wbc.set_state(q, held=np.zeros(3))
 
 
 def test_a_bounded_joint_stays_in_its_bound_and_clearing_restores_it(wbc):

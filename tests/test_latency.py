@@ -37,7 +37,7 @@ def test_expected_positions_add_the_last_latency_of_commands_to_the_reading():
     assert arm.expected_positions(LAG) == pytest.approx(true, abs=1e-9)
     assert np.array_equal(arm.expected_positions(0.0), seen)
     arm.stop()
-    robot.clock.sleep(LAG + STEP)  # the stop has shown: nothing is in flight any more
+    robot.clock.sleep(arm.braking_time() + LAG + STEP)  # the stop has shown: nothing is in flight any more
     assert np.array_equal(arm.expected_positions(LAG), arm.positions())
 
 

@@ -65,9 +65,13 @@ def test_a_bad_velocity_command_is_refused_and_the_arm_stopped(case):
     with pytest.raises(CommandError) as e:
         arm.command_velocities(bad[case])
     assert arm.name in str(e.value)
-    # what reached the robot after the refusal: a stop of every joint, nothing else
+    # what reached the robot after the refusal: a stop of every joint (braking, under the profile's plan,
+    # within its braking time), nothing else: no joint speeds up on the way
+    robot.clock.sleep(arm.braking_time() + robot.clock.tick)
     after = robot.hardware.velocity_commands[sent:]
     assert after and all(v == 0.0 for v in after[-1].values())
+    speeds = np.abs([[c[n] for n in arm.joint_names] for c in [robot.hardware.velocity_commands[sent - 1], *after]])
+    assert np.all(np.diff(speeds, axis=0) <= 0.0), speeds
     q = arm.positions()
     robot.clock.sleep(0.3)
     assert np.array_equal(arm.positions(), q)

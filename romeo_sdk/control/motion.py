@@ -63,7 +63,7 @@ class ArmLoop:
             st = self.robot.head.state()
             head = dict(zip(st.names, st.position, strict=True))
         q = self.arm.expected_positions(self.latency) if self.latency > 0.0 else self.arm.state().position
-        self.wbc.set_state(q, head)
+        self.wbc.set_state(q, head, held=self.arm.held_velocities())
         return self.wbc.T_base_tip()
 
     def T_base_hand(self) -> np.ndarray:

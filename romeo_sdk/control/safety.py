@@ -85,6 +85,9 @@ def to_vector(
 
 
 APPROACH_TICKS = 3.0
+# ticks a braking plan counts a joint as still moving before it brakes: the command reaches the robot a tick
+# after the reading it was computed from, and braking tick by tick costs about another
+BRAKING_REACTION_TICKS = 2.0
 
 
 def braking_speed(room: np.ndarray, accel: np.ndarray, reaction: float) -> np.ndarray:
@@ -128,7 +131,7 @@ def limit_velocity(
         v = np.where(a > 0.0, np.minimum(np.maximum(v, held - step), held + step), v)
     room_up = np.maximum(limits.upper - q, 0.0)
     room_down = np.maximum(q - limits.lower, 0.0)
-    reaction = 2.0 * dt
+    reaction = BRAKING_REACTION_TICKS * dt
     v_max_up = np.minimum(room_up / horizon, braking_speed(room_up, a, reaction))
     v_max_down = np.minimum(room_down / horizon, braking_speed(room_down, a, reaction))
     return np.minimum(np.maximum(v, -v_max_down), v_max_up)

@@ -3,7 +3,9 @@
 Why one QP: the 2017 pseudo-inverse took every twist at face value, so near a
 singularity it asked for huge joint rates. Here the hand task is soft, and the
 limits are hard constraints of the same problem: joint limits (with the
-profile's margins), velocity limits at the tick's dt, self-collision distances
+profile's margins), velocity limits at the tick's dt, the safety layer's braking
+plan where the profile gives one (each step within ``acceleration * dt`` of the
+velocity the arm holds, and slow enough to stop at a bound), self-collision distances
 (the profile's link pairs, as convex hulls), and the centre of mass inside the
 feet's support polygon. Near a singularity the task simply goes unmet.
 
@@ -22,6 +24,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from romeo_sdk.control.safety import BRAKING_REACTION_TICKS, braking_speed
 from romeo_sdk.errors import RomeoError
 from romeo_sdk.geometry import pose_error, so3_exp, so3_log
 from romeo_sdk.profiles.profile import RobotProfile
@@ -97,6 +100,10 @@ class WholeBodyController:
         self.upper = hi - c.position_margin
         self._limits0 = (self.lower.copy(), self.upper.copy())
         self.vmax = vel * c.velocity_scale
+        # the safety layer's braking plan, planned for here too (0: none): a QP step the layer below would
+        # rate-limit or brake is not the step the QP thinks it took
+        self.accel = np.array([c.acceleration_of(n) for n in self.joint_names])
+        self._held = np.zeros(len(self.joint_names))  # the velocities the arm holds (set_state's ``held``)
         for i, n in enumerate(self.joint_names + tuple(self.head_joints)):
             self.robot.set_joint_limits(n, self.lower[i], self.upper[i])
             self.robot.set_velocity_limit(n, self.vmax[i])
@@ -218,8 +225,20 @@ class WholeBodyController:
         return hull if area < 0 else hull[::-1]  # placo wants it clockwise
 
     # ------------------------------------------------------------ state
-    def set_state(self, q: dict[str, float] | np.ndarray, head: dict[str, float] | None = None) -> None:
-        """Seat the model at the measured joint positions (arm order, or a name mapping)."""
+    def set_state(self, q: dict[str, float] | np.ndarray, head: dict[str, float] | None = None,
+                  held: np.ndarray | None = None) -> None:
+        """Seat the model at the measured joint positions (arm order, or a name mapping). ``held``, the
+        velocities the arm holds now, is where the next step's acceleration bounds start from (none:
+        at rest)."""
+        n = len(self.joint_names)
+        held = np.zeros(n) if held is None else np.array(held, dtype=float)
+        if held.shape != (n,) or not np.all(np.isfinite(held)):
+            raise ControlError(f"held velocities: expected {n} finite values, got {held!r}")
+        self._held = held
+        self._seat(q, head)
+
+    def _seat(self, q: dict[str, float] | np.ndarray, head: dict[str, float] | None = None) -> None:
+        """The model at ``q`` (and ``head``), the held velocities untouched: for the controller's own moves."""
         r = self.robot
         if not isinstance(q, dict):
             q = dict(zip(self.joint_names, np.asarray(q, float), strict=True))
@@ -326,7 +345,7 @@ class WholeBodyController:
         """
         if self.collisions is None:
             return math.inf
-        self.set_state(q, head)
+        self._seat(q, head)
         return min((float(d.min_distance) for d in self.robot.distances()), default=math.inf)
 
     def joint_range(self, name: str) -> tuple[float, float]:
@@ -411,6 +430,7 @@ class WholeBodyController:
         back = self.config.return_speed * self.dt  # what such a joint must come back each tick
         lo = np.minimum(self.lower[:nj], q_meas + back)
         hi = np.maximum(self.upper[:nj], q_meas - back)
+        lo, hi = self._plan_bounds(q_meas, lo, hi)
         relaxed = [i for i in range(nj) if lo[i] != self.lower[i] or hi[i] != self.upper[i]]
         for i in relaxed:
             r.set_joint_limits(names[i], float(lo[i]), float(hi[i]))
@@ -419,6 +439,23 @@ class WholeBodyController:
         finally:
             for i in relaxed:
                 r.set_joint_limits(names[i], float(self.lower[i]), float(self.upper[i]))
+
+    def _plan_bounds(self, q: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The position bounds of one step, narrowed to what the safety layer's braking plan lets through:
+        a change from the held velocity of at most ``a * dt``, and no faster toward a bound than what can
+        still stop there (``safety.limit_velocity``'s rules; where they conflict, the bound wins there too)."""
+        a = self.accel
+        if not np.any(a > 0.0):
+            return lo, hi
+        dt = self.dt
+        reaction = BRAKING_REACTION_TICKS * dt
+        v_up = np.minimum(braking_speed(np.maximum(hi - q, 0.0), a, reaction), (hi - q) / dt)
+        v_dn = -np.minimum(braking_speed(np.maximum(q - lo, 0.0), a, reaction), (q - lo) / dt)
+        v_dn = np.minimum(v_dn, v_up)
+        r_lo, r_hi = self._held - a * dt, self._held + a * dt
+        w_lo = np.where(a > 0.0, np.maximum(v_dn, np.minimum(r_lo, v_up)), v_dn)
+        w_hi = np.where(a > 0.0, np.minimum(v_up, np.maximum(r_hi, v_dn)), v_up)
+        return q + w_lo * dt, q + w_hi * dt
 
     def _solve_from(self, q_meas: np.ndarray, lo: np.ndarray, hi: np.ndarray, h0: dict[str, float],
                     T_step: np.ndarray, T_goal: np.ndarray, gaze_target) -> ControlResult:
@@ -440,7 +477,7 @@ class WholeBodyController:
         try:
             self.solver.solve(True)
         except RuntimeError as e:  # placo's QPError: the hard constraints cannot all hold
-            self.set_state(dict(zip(names, q_meas, strict=True)), h0)
+            self._seat(dict(zip(names, q_meas, strict=True)), h0)
             return ControlResult(False, names, np.zeros(len(names)), reason=f"QP infeasible: {e}; "
                                  f"active constraints: {', '.join(self._active(q_meas)) or 'none found'}",
                                  solve_s=time.perf_counter() - t0)
@@ -463,7 +500,7 @@ class WholeBodyController:
         why = self._diagnosis(q1, v, {**h0, **head}) if short else self._active(q1, v, geometric=False)
         res = ControlResult(True, names, v, head, pe, oe, solve_s=dt_solve, _limiting=why)
         # leave the model where it was measured; the next tick re-seats it anyway
-        self.set_state(dict(zip(names, q_meas, strict=True)), h0)
+        self._seat(dict(zip(names, q_meas, strict=True)), h0)
         return res
 
     def _diagnosis(self, q1: np.ndarray, v: np.ndarray, head: dict[str, float]) -> Callable[[], list[str]]:
@@ -474,11 +511,11 @@ class WholeBodyController:
         def diagnose() -> list[str]:
             r = self.robot
             now = {n: r.get_joint(n) for n in (*self.joint_names, *self.head_joints)}
-            self.set_state(dict(zip(self.joint_names, q1, strict=True)), head)
+            self._seat(dict(zip(self.joint_names, q1, strict=True)), head)
             try:
                 return self._active(q1, v, geometric=True)
             finally:
-                self.set_state({n: now[n] for n in self.joint_names}, {n: now[n] for n in self.head_joints})
+                self._seat({n: now[n] for n in self.joint_names}, {n: now[n] for n in self.head_joints})
         return diagnose
 
     def _active(self, q: np.ndarray, v: np.ndarray | None = None, geometric: bool = True) -> list[str]:

@@ -47,7 +47,23 @@ class ArmChain(ABC):
 
     @abstractmethod
     def stop(self) -> None:
-        """Zero velocity now; idempotent."""
+        """Bring every joint to rest; idempotent. Without a braking plan (the profile's accelerations)
+        the velocities are zeroed at once; with one, each joint brakes at its acceleration, the rest of
+        the ramp run tick by tick inside ``robot.clock.sleep``."""
+
+    @abstractmethod
+    def halt(self) -> None:
+        """Zero velocity now, whatever the plan: for when no control tick will follow."""
+
+    @property
+    def braking(self) -> bool:
+        """Whether a stop is still ramping a joint down (never, for a chain without a plan)."""
+        return False
+
+    def held_velocities(self) -> np.ndarray:
+        """The velocities the backend holds now, as the safety layer last sent them: where a rate-limited
+        next command starts from. A chain that keeps no record returns zeros."""
+        return np.zeros(len(self.joint_names))
 
     def expected_positions(self, latency: float) -> np.ndarray:
         """Where the joints will read once what was commanded in the last ``latency`` s shows: the

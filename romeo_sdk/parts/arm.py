@@ -61,10 +61,34 @@ class SafeArm(ArmChain):
         return self._apply(self._planning_positions())
 
     def stop(self) -> None:
+        # a braking plan ramps down as it ramps up: a heavy joint stopped dead from speed flings the light
+        # ones beyond it (and past their limits); ``on_tick`` runs the rest of the ramp
+        if self._limits.acceleration is None:
+            self.halt()
+            return
+        self._requested = np.zeros(len(self._names))
+        self._watchdog.disarm()
+        self._apply(self._planning_positions())
+
+    def halt(self) -> None:
         self._requested = np.zeros(len(self._names))
         self._watchdog.disarm()
         self._hold(np.zeros(len(self._names)))
         self._hw.command_velocities(self._names, self._held)
+
+    @property
+    def braking(self) -> bool:
+        return bool(np.any(self._held != 0.0)) and not np.any(self._requested != 0.0)
+
+    def braking_time(self) -> float:
+        """The longest a stop from the allowed speeds takes under the plan (0 without one)."""
+        a = self._limits.acceleration
+        if a is None:
+            return 0.0
+        return float(np.max(np.where(a > 0.0, self._limits.velocity / np.where(a > 0.0, a, 1.0), 0.0)))
+
+    def held_velocities(self) -> np.ndarray:
+        return self._held.copy()
 
     def expected_positions(self, latency: float) -> np.ndarray:
         q = self.state().position

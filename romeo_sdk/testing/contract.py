@@ -38,7 +38,7 @@ __all__ = [
     "test_head_reaches_clamped_targets_and_rejects_nan",
     "test_limits_never_exceeded_even_when_asked_for_more",
     "test_mapping_command_moves_only_named_joints",
-    "test_stop_takes_effect_within_one_tick",
+    "test_stop_takes_effect_within_its_braking_time",
     "test_unknown_resolution_is_a_clear_error",
     "test_velocity_moves_joint_at_commanded_rate",
     "test_watchdog_zeroes_velocity_when_commands_stop",
@@ -223,22 +223,33 @@ def test_limits_never_exceeded_even_when_asked_for_more(robot):
     assert arm.positions()[i] == pytest.approx(lim.upper[i], abs=0.01)  # it did get there
 
 
-def test_stop_takes_effect_within_one_tick(robot):
+def test_stop_takes_effect_within_its_braking_time(robot):
+    """A stop lands within one tick, or, where the profile gives a braking plan, within the time the
+    joint's acceleration needs from its speed; it never speeds up on the way, and then the joint holds."""
     arm, probe = probe_arm(robot)
-    clock = robot.clock
+    clock, tick = robot.clock, robot.profile.control.tick
     i = arm.joint_names.index(probe)
     cmd = np.zeros(len(arm.joint_names))
     cmd[i] = 0.5
     feed(arm, clock, cmd, 0.3)
     assert abs(measured_velocity(robot, arm, i, cmd)) > 0.4
+    acc = arm.limits.acceleration
+    braking = 0.5 / acc[i] if acc is not None and acc[i] > 0.0 else 0.0
+    q0 = arm.positions()[i]
     arm.stop()
     arm.stop()  # idempotent
     if lock_step(robot):
-        clock.sleep(robot.profile.control.tick)
+        for _ in range(math.ceil(braking / tick - 1e-9)):
+            clock.sleep(tick)
+            assert abs(arm.velocities()[i]) < 0.5 + 0.05
+        clock.sleep(tick)
         assert abs(arm.velocities()[i]) < 0.05
-    else:  # the stop travels to the robot: one tick and WALL_CLOCK_TOL, then the joint holds (below)
-        clock.sleep(robot.profile.control.tick + WALL_CLOCK_TOL)
+    else:  # the stop travels to the robot: braking, a tick and WALL_CLOCK_TOL, then the joint holds (below)
+        clock.sleep(braking + tick + WALL_CLOCK_TOL)
     q = arm.positions()[i]
+    # no further than the ramp (v^2 / 2a) and a tick at speed, and on a wall clock what its latency carries
+    slack = 0.0 if lock_step(robot) else 0.5 * (WALL_CLOCK_TOL + robot.hardware.command_latency)
+    assert abs(q - q0) <= 0.5 * braking / 2.0 + 0.5 * tick + slack + 0.002
     clock.sleep(0.3)
     assert arm.positions()[i] == pytest.approx(q, abs=0.005)
     assert abs(arm.velocities()[i]) < 0.05

@@ -158,10 +158,6 @@ def _unlatched_at_once(res, judged, hinge, events) -> None:
     assert [p.outcome for p in res.phases if p.name == "unlatch"] == ["ok"], res.one_line()
 
 
-def _backed_off_short_to_rest(res, judged, hinge, events) -> None:
-    assert any(p == "retract" and "off the grip" in d for p, e, d in events if e == "note"), events
-
-
 def _let_back_further(res, judged, hinge, events) -> None:
     pull = next(p.detail for p in res.phases if p.name == "pull" and p.outcome == "ok")
     back, turned = (int(x) for x in re.search(r"lever let back (\d+) of (\d+) deg", pull).groups())
@@ -181,9 +177,6 @@ JUDGED = {
     # 0.97 m, the lever 3.4 cm off the door: turned along a path fixed from the perceived axis the hand
     # fell 25 mm behind and the wrist yaw went past its limit; turned about the axis its own motion shows
     "turn_about_the_hands_axis": (118, _unlatched_at_once),
-    # the wrist the pull left at the elbow yaw's limit stops every back-off line short, 4.8 cm off the
-    # grip; the straight joint line to rest from there goes through the body
-    "back_off_short_then_rest": (3, _backed_off_short_to_rest),
     # 0.88 m, left hinge: the lever 10 deg short of rest lets the arm follow only to 19.7 deg
     "lever_let_back_further": (150, _let_back_further),
     # the turned-over right hand: letting the lever back, the door drove the wrist roll past its limit
@@ -432,8 +425,8 @@ def test_where_the_open_fingers_would_sweep_the_panel_the_hand_goes_to_rest_as_a
 
 
 def test_where_the_open_doors_handle_is_out_of_reach_the_fist_presses_the_door_shut():
-    # door 9 of ``romeo eval door --seed 0``: the way to the handle on the open door would enter the panel
-    spec = door_for(0, 9, [])
+    # door 5 of ``romeo eval door --seed 0``: the way to the handle on the open door would enter the panel
+    spec = door_for(0, 5, [])
     hinge: dict[str, float] = {}
     with open_robot("pybullet", world=spec, seed=int(spec.seed)) as robot:
         gt = robot.ground_truth

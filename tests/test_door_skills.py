@@ -9,7 +9,7 @@ import pytest
 
 from apps.door_opening.config import DoorAppConfig
 from apps.door_opening.episode import PhaseError
-from apps.door_opening.skills import moves
+from apps.door_opening.skills import moves, ways
 from romeo_sdk.geometry import make_T
 from tests.test_door_machine import FakeClock
 
@@ -77,3 +77,41 @@ def test_an_unblocked_follow_runs_its_whole_path_whatever_its_stop():
     s = moves.follow(ctx, path, 1.0, lambda: None, patient=True, stop=(0.4, 0.0005))
     assert s == pytest.approx(1.0)
     assert ctx.arm.loop.x == pytest.approx(0.1)
+
+
+# ------------------------------------------------------------------ backing off the door
+def backing_ctx(monkeypatch, clearance: float) -> SimpleNamespace:
+    """A hand after a pull whose every back-off line stops short (the wrist at its limits), ``clearance``
+    m off the grip; the door and the panel checks are fakes."""
+    def blocked(ctx, offsets, what):
+        backing.offsets = offsets
+        raise PhaseError(f"{what}: the arm would come nearer the open panel")
+
+    monkeypatch.setattr(ways.moves, "straight_off", blocked)
+    monkeypatch.setattr(ways.panel, "grip_clearance", lambda ctx, T, door=None: clearance)
+    clock = FakeClock()
+    events: list[tuple[str, str, str]] = []
+    door = SimpleNamespace(normal=np.array([-1.0, 0.0, 0.0]), up=np.array([0.0, 0.0, 1.0]),
+                           swing=lambda angle, radius: np.eye(4))
+    loop = SimpleNamespace(sync=lambda: make_T(np.eye(3), [0.3, -0.2, 0.1]))
+    backing = SimpleNamespace(
+        cfg=CFG, clock=clock, door=door, door_angle=0.4, hinge_radius=0.8, off_grip=False, events=events,
+        arm=SimpleNamespace(loop=loop), robot=SimpleNamespace(events=SimpleNamespace(log_event=lambda *a, **k: None)),
+        on_phase=lambda *e: events.append(e), offsets=None)
+    return backing
+
+
+def test_a_back_off_stopped_short_but_off_the_grip_goes_to_rest_from_there_and_keeps_off_the_grip(monkeypatch):
+    ctx = backing_ctx(monkeypatch, clearance=CFG.retract.grip_clear + 0.01)
+    ways.back_off(ctx)
+    assert ctx.off_grip  # the way to rest is now checked to keep off the grip too
+    assert [(p, e) for p, e, d in ctx.events] == [("retract", "note")]
+    assert "off the grip" in ctx.events[0][2] and "nearer the open panel" in ctx.events[0][2]
+    assert len(ctx.offsets) == 1 + len(CFG.retract.down_lines)  # every line was tried first
+
+
+def test_a_back_off_stopped_short_still_on_the_grip_is_a_failure(monkeypatch):
+    ctx = backing_ctx(monkeypatch, clearance=CFG.retract.grip_clear - 0.01)
+    with pytest.raises(PhaseError, match="nearer the open panel"):
+        ways.back_off(ctx)
+    assert not ctx.off_grip and not ctx.events

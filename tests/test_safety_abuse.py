@@ -22,20 +22,20 @@ from romeo_sdk.testing.abuse import AbuseCommand, free_space, random_commands, r
 N_JOINTS = 8  # ROMEO's right arm and TrunkYaw
 
 
-# the plan under test: every joint braking at 20 rad/s^2, the light wrists at 200 (romeo bench safety measured it)
-PLAN = {"acceleration": 20.0, "accelerations": {f"{s}Wrist{j}": 200.0 for s in "RL" for j in ("Roll", "Yaw", "Pitch")}}
-
-
 @pytest.fixture(scope="module")
 def robot():
+    """ROMEO's profile as shipped: its braking plan is what is under test."""
+    assert load_profile("romeo").control.acceleration > 0.0, "the profile has no braking plan"
+    with open_robot("pybullet", profile="romeo", world=free_space(3), seed=7) as r:
+        yield r
+
+
+def _without_plan():
     base = load_profile("romeo")
     c = base.control
     table = {"tick": c.tick, "watchdog_timeout": c.watchdog_timeout, "position_margin": c.position_margin,
-             "velocity_scale": c.velocity_scale, **PLAN}
-    control = control_spec(table, "the test")
-    with open_robot("pybullet", profile=dataclasses.replace(base, control=control), world=free_space(3),
-                    seed=7) as r:
-        yield r
+             "velocity_scale": c.velocity_scale, "acceleration": 0.0}
+    return dataclasses.replace(base, control=control_spec(table, "the test"))
 
 
 def _from_ready(robot) -> None:
@@ -68,11 +68,20 @@ def test_random_velocity_commands_keep_every_joint_within_its_limits(robot, comm
 
 
 @pytest.mark.xdist_group("safety_abuse")
-@pytest.mark.xfail(strict=True, reason="known gap (docs/safety.md): stop() is immediate, and a fast heavy joint "
-                                       "stopped at once flings a light wrist joint past 1.1x its speed limit")
 def test_stops_and_watchdog_silences_keep_every_joint_under_its_speed_limit(robot):
     commands = random_commands(np.random.default_rng(1), N_JOINTS, 1500)[1200:1300]
     _from_ready(robot)
     stats = run_abuse(robot, "right_arm", commands)
     assert stats.over_past_limit == 0, stats.past_limit
     assert stats.over_speed == 0, stats.speed_ratio
+
+
+@pytest.mark.xdist_group("safety_abuse")
+def test_without_the_braking_plan_the_same_probe_finds_joints_past_their_bounds():
+    # the probe can fail: the stops above, on the profile with its plan turned off, fling a joint
+    commands = random_commands(np.random.default_rng(1), N_JOINTS, 1500)[1200:1300]
+    with open_robot("pybullet", profile=_without_plan(), world=free_space(3), seed=7) as robot:
+        _from_ready(robot)
+        stats = run_abuse(robot, "right_arm", commands)
+    assert stats.touching_samples == 0
+    assert stats.over_past_limit + stats.over_speed > 0

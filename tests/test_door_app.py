@@ -425,8 +425,8 @@ def test_where_the_open_fingers_would_sweep_the_panel_the_hand_goes_to_rest_as_a
 
 
 def test_where_the_open_doors_handle_is_out_of_reach_the_fist_presses_the_door_shut():
-    # door 5 of ``romeo eval door --seed 0``: the way to the handle on the open door would enter the panel
-    spec = door_for(0, 5, [])
+    # door 9 of ``romeo eval door --seed 0``: the way to the handle on the open door would enter the panel
+    spec = door_for(0, 9, [])
     hinge: dict[str, float] = {}
     with open_robot("pybullet", world=spec, seed=int(spec.seed)) as robot:
         gt = robot.ground_truth
@@ -446,9 +446,9 @@ def test_where_the_open_doors_handle_is_out_of_reach_the_fist_presses_the_door_s
 
 
 def test_a_missed_grasp_on_the_open_door_is_retried_and_the_door_closed():
-    # door 11 of ``romeo eval door --seed 0``: its open door's handle is in reach (on ``door()`` the
+    # door 6 of ``romeo eval door --seed 0``: its open door's handle is in reach (on ``door()`` the
     # pre-grasp there would enter the panel, and the fist presses the door shut instead)
-    spec = door_for(0, 11, [])
+    spec = door_for(0, 6, [])
     state = {"missed": False}
     with open_robot("pybullet", world=spec, seed=int(spec.seed)) as robot:
         hw = robot.hardware

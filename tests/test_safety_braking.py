@@ -83,3 +83,40 @@ def test_a_profile_acceleration_must_be_a_number_zero_or_above():
             control_spec({**base, "acceleration": bad}, "t.toml")
     with pytest.raises(ProfileError, match=r"control\.accelerations\.RWristYaw"):
         control_spec({**base, "accelerations": {"RWristYaw": -5.0}}, "t.toml")
+
+
+@pytest.mark.parametrize("every_tick", [True, False])
+def test_a_command_beyond_the_plan_ramps_one_step_of_acceleration_a_tick(every_tick):
+    # on the lock-step fake robot: commanded every tick, or once and left to the ticks inside the sleep,
+    # the velocity the robot holds grows by acceleration * tick per tick, never by two such steps
+    from tests.fakes import fake_robot
+
+    robot = fake_robot()
+    arm, tick = robot.right_arm, robot.clock.tick
+    a = arm.limits.acceleration
+    assert a is not None
+    v = np.zeros(len(arm.joint_names))
+    v[:4] = arm.limits.velocity[:4] * np.array([1.0, -1.0, 1.0, -1.0])  # far beyond one step
+    held = []
+    for k in range(8):
+        if every_tick or k == 0:
+            arm.command_velocities(v)
+        last = robot.hardware.velocity_commands[-1]  # what the robot holds from this instant on
+        held.append(np.array([last[n] for n in arm.joint_names]))
+        robot.clock.sleep(tick)
+    steps = np.abs(np.diff([np.zeros(len(v)), *held], axis=0))
+    assert np.all(steps <= a * tick + 1e-12), steps / tick
+    assert np.all(steps[:, 0] == pytest.approx(a[0] * tick))  # and it does take each tick's step
+
+
+def test_a_joint_space_move_ramps_along_its_line_within_the_plan():
+    from romeo_sdk.control.posture import within_plan
+
+    held = np.array([0.1, -0.2, 0.0, 0.5])
+    want = np.array([2.0, 1.0, -0.6, 0.5])
+    step = np.array([0.2, 0.2, 2.0, 0.0])  # the last joint has no bound
+    v = within_plan(want, held, step)
+    assert np.all(np.abs(v - held)[:3] <= step[:3] + 1e-12)
+    d, dv = want - held, v - held
+    assert np.allclose(dv, d * (dv[0] / d[0]))  # every joint by the same share: the line is kept
+    assert np.array_equal(within_plan(held + 0.1 * step, held, step), held + 0.1 * step)  # within: as asked

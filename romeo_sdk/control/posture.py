@@ -49,9 +49,25 @@ def drive_to(
         v[idx] = gain * err
         if straight:
             v[idx] /= max(1.0, float(np.max(np.abs(v[idx]) / vmax)))
+        if arm.limits.acceleration is not None:
+            v = within_plan(v, arm.held_velocities(), arm.limits.acceleration * tick)
         arm.command_velocities(v)
         clock.sleep(tick)
         if on_tick is not None:
             on_tick(clock.now() - start)
     arm.stop()
     return reached
+
+
+def within_plan(v: np.ndarray, held: np.ndarray, step: np.ndarray) -> np.ndarray:
+    """``v``, or as far toward it from ``held`` as one tick of the braking plan allows (``step``, rad/s per
+    joint; 0: no bound), every joint by the same share of its change.
+
+    The safety layer would bound each joint's change on its own, and a joint-space line (a path checked
+    against an open door) would bend wherever one joint ramps longer than another; scaling the whole
+    change keeps the velocity on the line.
+    """
+    d = np.asarray(v, float) - held
+    share = np.max(np.abs(d) / np.where(step > 0.0, step, np.inf), initial=0.0)
+    return held + d / max(1.0, float(share))
+

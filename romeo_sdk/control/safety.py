@@ -102,7 +102,8 @@ def braking_speed(room: np.ndarray, accel: np.ndarray, reaction: float) -> np.nd
 
 
 def limit_velocity(
-    v: np.ndarray, q: np.ndarray, limits: JointLimits, dt: float, held: np.ndarray | None = None
+    v: np.ndarray, q: np.ndarray, limits: JointLimits, dt: float, held: np.ndarray | None = None,
+    step_dt: float | None = None,
 ) -> np.ndarray:
     """Clamp to the velocity limits, then slow down near the position limits.
 
@@ -112,7 +113,8 @@ def limit_velocity(
     stop at the limit (``braking_speed``, reacting two ticks late: the command
     arrives a tick after ``q`` was read, and braking tick by tick costs about
     another), and each command differs from the ``held`` one by at most
-    ``acceleration * dt``: a joint is slowed early enough from any allowed
+    ``acceleration * step_dt`` (``step_dt``: the time since ``held`` was set, at
+    most ``dt``; ``dt`` if not given): a joint is slowed early enough from any allowed
     speed, and no step flings it or its neighbours. On a robot with latency,
     ``q`` should be where the joints will be once the commands in flight have
     run (``SafeArm.expected_positions``). A joint already outside its
@@ -127,7 +129,7 @@ def limit_velocity(
         return np.minimum(np.maximum(v, v_max_down), v_max_up)
     a = limits.acceleration
     if held is not None:
-        step = a * dt
+        step = a * (dt if step_dt is None else step_dt)
         v = np.where(a > 0.0, np.minimum(np.maximum(v, held - step), held + step), v)
     room_up = np.maximum(limits.upper - q, 0.0)
     room_down = np.maximum(q - limits.lower, 0.0)

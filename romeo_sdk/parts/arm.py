@@ -38,6 +38,11 @@ class SafeArm(ArmChain):
         # (clock time, velocity held from then on), as far back as the backend's latency reaches
         self._history: deque[tuple[float, np.ndarray]] = deque()
         self._latency = hw.command_latency
+        # a braking plan's steps are counted per instant of the clock: every command at one instant (the
+        # tick's re-limit, then the app's command) starts from the velocity held before it, and may change
+        # it by the acceleration times the time since the last instant, so two calls are never two steps
+        self._instant = -np.inf
+        self._anchor = (self._held.copy(), -np.inf)
 
     @property
     def joint_names(self) -> tuple[str, ...]:
@@ -87,9 +92,6 @@ class SafeArm(ArmChain):
             return 0.0
         return float(np.max(np.where(a > 0.0, self._limits.velocity / np.where(a > 0.0, a, 1.0), 0.0)))
 
-    def held_velocities(self) -> np.ndarray:
-        return self._held.copy()
-
     def expected_positions(self, latency: float) -> np.ndarray:
         q = self.state().position
         if latency <= 0.0 or not self._history:
@@ -129,8 +131,22 @@ class SafeArm(ArmChain):
             return self.state().position
         return self.expected_positions(self._latency)
 
+    def held_velocities(self) -> np.ndarray:
+        """Where the next command's acceleration step starts from: the velocities held before this instant."""
+        return self._step_start(self._hw.clock.now())[0].copy()
+
+    def _step_start(self, now: float) -> tuple[np.ndarray, float]:
+        if now != self._instant:
+            self._anchor, self._instant = (self._held.copy(), self._instant), now
+        v0, t0 = self._anchor
+        return v0, min(now - t0, self._dt)
+
     def _apply(self, q: np.ndarray) -> np.ndarray:
-        v = limit_velocity(self._requested, q, self._limits, self._dt, self._held)
+        if self._limits.acceleration is None:
+            v = limit_velocity(self._requested, q, self._limits, self._dt)
+        else:
+            v0, step_dt = self._step_start(self._hw.clock.now())
+            v = limit_velocity(self._requested, q, self._limits, self._dt, v0, step_dt)
         if not np.array_equal(v, self._held):
             self._hold(v)
             self._hw.command_velocities(self._names, v)

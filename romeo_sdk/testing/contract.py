@@ -288,7 +288,8 @@ def test_bad_commands_are_rejected_and_arm_holds(robot, case):
     with pytest.raises(CommandError) as e:
         arm.command_velocities(bad)
     assert arm.name in str(e.value)
-    clock.sleep(0.02)
+    acc = arm.limits.acceleration
+    clock.sleep(0.02 + (0.5 / acc[i] if acc is not None and acc[i] > 0.0 else 0.0))  # the stop, braked
     q = arm.positions()[i]
     clock.sleep(0.3)
     assert arm.positions()[i] == pytest.approx(q, abs=0.005)

@@ -38,11 +38,12 @@ class SafeArm(ArmChain):
         # (clock time, velocity held from then on), as far back as the backend's latency reaches
         self._history: deque[tuple[float, np.ndarray]] = deque()
         self._latency = hw.command_latency
-        # a braking plan's steps are counted per instant of the clock: every command at one instant (the
-        # tick's re-limit, then the app's command) starts from the velocity held before it, and may change
-        # it by the acceleration times the time since the last instant, so two calls are never two steps
-        self._instant = -np.inf
-        self._anchor = (self._held.copy(), -np.inf)
+        # a braking plan's steps are counted per instant of the clock: every command at the instant of the
+        # last change (the tick's re-limit, then the app's command) starts from the velocity held before
+        # that change, so two calls are never two steps; a later one may change it by the acceleration
+        # times the time since the last change (at most a tick)
+        self._instant = -np.inf  # clock time of the last change of the held velocities
+        self._anchor = (self._held.copy(), control.tick)  # (held before it, the step it was allowed)
 
     @property
     def joint_names(self) -> tuple[str, ...]:
@@ -107,10 +108,12 @@ class SafeArm(ArmChain):
 
     def _hold(self, v: np.ndarray) -> None:
         """The backend holds ``v`` from now on; the history keeps what the latency may still hide."""
+        now = self._hw.clock.now()
+        if now != self._instant:
+            self._anchor, self._instant = self._step_start(now), now
         self._held = v
         if self._latency <= 0.0:
             return
-        now = self._hw.clock.now()
         self._history.append((now, v.copy()))
         while len(self._history) > 1 and self._history[1][0] <= now - self._latency:
             self._history.popleft()
@@ -136,10 +139,9 @@ class SafeArm(ArmChain):
         return self._step_start(self._hw.clock.now())[0].copy()
 
     def _step_start(self, now: float) -> tuple[np.ndarray, float]:
-        if now != self._instant:
-            self._anchor, self._instant = (self._held.copy(), self._instant), now
-        v0, t0 = self._anchor
-        return v0, min(now - t0, self._dt)
+        if now == self._instant:
+            return self._anchor
+        return self._held, min(now - self._instant, self._dt)
 
     def _apply(self, q: np.ndarray) -> np.ndarray:
         if self._limits.acceleration is None:

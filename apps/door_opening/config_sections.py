@@ -115,6 +115,7 @@ class GraspConfig:
     press: float | None = ROBOT  # m past the grasp pose while closing (2017 moved 2 cm toward the door)
     press_clearance: float = 0.004  # m the fingers keep off the door face while pressing
     press_s: float = 0.4
+    press_stall: float = 0.001  # m behind the press's path: the grip is held (or the door met); the press ends
     settle_s: float = 0.9  # the hand closing on the grip
     holding_min_aperture: float | None = ROBOT  # a hand that closes below this holds nothing
     retries: int = 2  # grasps retried (open and close together) after a miss or a slip

@@ -9,6 +9,7 @@ import pytest
 
 from apps.door_opening.config import DoorAppConfig
 from apps.door_opening.episode import PhaseError
+from apps.door_opening.phases.grasp import press_along
 from apps.door_opening.skills import moves, ways
 from romeo_sdk.geometry import make_T
 from tests.test_door_machine import FakeClock
@@ -77,6 +78,43 @@ def test_an_unblocked_follow_runs_its_whole_path_whatever_its_stop():
     s = moves.follow(ctx, path, 1.0, lambda: None, patient=True, stop=(0.4, 0.0005))
     assert s == pytest.approx(1.0)
     assert ctx.arm.loop.x == pytest.approx(0.1)
+
+
+# ------------------------------------------------------------------ pressing onto the grip
+class GoalsLoop(WalledLoop):
+    """A walled loop that also keeps how far ahead of the hand each goal it was asked for lay."""
+
+    def __init__(self, clock: FakeClock, wall: float) -> None:
+        super().__init__(clock, wall)
+        self.ahead: list[float] = []
+
+    def _step(self, T_goal: np.ndarray, limit_speed: bool = True) -> SimpleNamespace:
+        self.ahead.append(float(T_goal[0, 3]) - self.x)
+        return super()._step(T_goal, limit_speed)
+
+
+def press_ctx(wall: float) -> SimpleNamespace:
+    ctx = walled_ctx(wall)
+    ctx.arm.loop = GoalsLoop(ctx.clock, wall)
+    return ctx
+
+
+def test_a_press_whose_hand_is_stopped_by_the_held_grip_ends_without_asking_past_the_stall():
+    gc = CFG.grasp
+    ctx = press_ctx(wall=0.002)  # the fingers hold the grip 2 mm into a 6 mm press
+    press_along(ctx, make_T(np.eye(3), [0.006, 0.0, 0.0]))
+    loop = ctx.arm.loop
+    assert loop.x == pytest.approx(0.002)
+    # never more than the stall plus a tick of the path ahead of the stuck hand: not the rest of the press
+    assert max(loop.ahead) <= gc.press_stall + 0.006 * DT / gc.press_s + 1e-9
+    assert ctx.clock.t < 0.75 * gc.press_s  # it ended once stuck, not at the end of the press
+
+
+def test_a_press_that_nothing_stops_ends_on_its_goal():
+    ctx = press_ctx(wall=1.0)
+    press_along(ctx, make_T(np.eye(3), [0.006, 0.0, 0.0]))
+    assert ctx.arm.loop.x == pytest.approx(0.006)
+    assert ctx.clock.t == pytest.approx(CFG.grasp.press_s, abs=2 * DT)
 
 
 # ------------------------------------------------------------------ backing off the door

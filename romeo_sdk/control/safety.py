@@ -101,11 +101,42 @@ def braking_speed(room: np.ndarray, accel: np.ndarray, reaction: float) -> np.nd
     return np.where(accel > 0.0, v, np.inf)
 
 
+def velocity_window(
+    q: np.ndarray, lower: np.ndarray, upper: np.ndarray, accel: np.ndarray | None, dt: float, horizon: float,
+    held: np.ndarray | None = None, step: np.ndarray | float = 0.0, back_inside: bool = False,
+) -> tuple[np.ndarray, np.ndarray]:
+    """The velocities (lowest, highest) a joint at ``q`` may be given this tick under the braking plan.
+
+    Toward a bound, no faster than reaches it in ``horizon`` s, nor than can
+    still stop there (``braking_speed``, reacting ``BRAKING_REACTION_TICKS``
+    late); where ``accel`` > 0, within ``step`` of the ``held`` velocity. Where
+    the two conflict the bound wins: a joint near its limit brakes harder than
+    the plan rather than pass it. The safety layer (``limit_velocity``) and the
+    whole-body QP (its step bounds) share this one rule, so the QP plans the
+    step the layer lets through. ``back_inside``: a joint outside its range
+    must come back within ``horizon`` (the QP's bounds); otherwise it may stay.
+    """
+    d_up, d_dn = upper - q, q - lower
+    if not back_inside:
+        d_up, d_dn = np.maximum(d_up, 0.0), np.maximum(d_dn, 0.0)
+    v_up, v_dn = d_up / horizon, -(d_dn / horizon)
+    if accel is None:
+        return v_dn, v_up
+    reaction = BRAKING_REACTION_TICKS * dt
+    v_up = np.minimum(v_up, braking_speed(np.maximum(upper - q, 0.0), accel, reaction))
+    v_dn = np.minimum(-np.minimum(-v_dn, braking_speed(np.maximum(q - lower, 0.0), accel, reaction)), v_up)
+    if held is None:
+        return v_dn, v_up
+    lo = np.where(accel > 0.0, np.maximum(v_dn, np.minimum(held - step, v_up)), v_dn)
+    hi = np.where(accel > 0.0, np.minimum(v_up, np.maximum(held + step, v_dn)), v_up)
+    return lo, hi
+
+
 def limit_velocity(
     v: np.ndarray, q: np.ndarray, limits: JointLimits, dt: float, held: np.ndarray | None = None,
     step_dt: float | None = None,
 ) -> np.ndarray:
-    """Clamp to the velocity limits, then slow down near the position limits.
+    """Clamp to the velocity limits, then to ``velocity_window``.
 
     Toward a limit the speed is at most ``distance / (APPROACH_TICKS * dt)``: the
     joint closes in exponentially, so it arrives slowly. Where the limits know
@@ -122,21 +153,10 @@ def limit_velocity(
     """
     # minimum/maximum rather than clip: the same bounds, without clip's per-call overhead (every tick)
     v = np.maximum(np.minimum(v, limits.velocity), -limits.velocity)
-    horizon = APPROACH_TICKS * dt
-    if limits.acceleration is None:
-        v_max_up = np.maximum((limits.upper - q) / horizon, 0.0)
-        v_max_down = np.minimum((limits.lower - q) / horizon, 0.0)
-        return np.minimum(np.maximum(v, v_max_down), v_max_up)
     a = limits.acceleration
-    if held is not None:
-        step = a * (dt if step_dt is None else step_dt)
-        v = np.where(a > 0.0, np.minimum(np.maximum(v, held - step), held + step), v)
-    room_up = np.maximum(limits.upper - q, 0.0)
-    room_down = np.maximum(q - limits.lower, 0.0)
-    reaction = BRAKING_REACTION_TICKS * dt
-    v_max_up = np.minimum(room_up / horizon, braking_speed(room_up, a, reaction))
-    v_max_down = np.minimum(room_down / horizon, braking_speed(room_down, a, reaction))
-    return np.minimum(np.maximum(v, -v_max_down), v_max_up)
+    step = 0.0 if a is None else a * (dt if step_dt is None else step_dt)
+    lo, hi = velocity_window(q, limits.lower, limits.upper, a, dt, APPROACH_TICKS * dt, held, step)
+    return np.minimum(np.maximum(v, lo), hi)
 
 
 def clamp_positions(q: np.ndarray, limits: JointLimits) -> np.ndarray:

@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from romeo_sdk.control.safety import BRAKING_REACTION_TICKS, braking_speed
+from romeo_sdk.control.safety import velocity_window
 from romeo_sdk.errors import RomeoError
 from romeo_sdk.geometry import pose_error, so3_exp, so3_log
 from romeo_sdk.profiles.profile import RobotProfile
@@ -441,20 +441,13 @@ class WholeBodyController:
                 r.set_joint_limits(names[i], float(self.lower[i]), float(self.upper[i]))
 
     def _plan_bounds(self, q: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """The position bounds of one step, narrowed to what the safety layer's braking plan lets through:
-        a change from the held velocity of at most ``a * dt``, and no faster toward a bound than what can
-        still stop there (``safety.limit_velocity``'s rules; where they conflict, the bound wins there too)."""
+        """The position bounds of one step, narrowed to what the safety layer's braking plan lets through
+        (``safety.velocity_window``, the layer's own rule, over one tick)."""
         a = self.accel
         if not np.any(a > 0.0):
             return lo, hi
         dt = self.dt
-        reaction = BRAKING_REACTION_TICKS * dt
-        v_up = np.minimum(braking_speed(np.maximum(hi - q, 0.0), a, reaction), (hi - q) / dt)
-        v_dn = -np.minimum(braking_speed(np.maximum(q - lo, 0.0), a, reaction), (q - lo) / dt)
-        v_dn = np.minimum(v_dn, v_up)
-        r_lo, r_hi = self._held - a * dt, self._held + a * dt
-        w_lo = np.where(a > 0.0, np.maximum(v_dn, np.minimum(r_lo, v_up)), v_dn)
-        w_hi = np.where(a > 0.0, np.minimum(v_up, np.maximum(r_hi, v_dn)), v_up)
+        w_lo, w_hi = velocity_window(q, lo, hi, a, dt, dt, self._held, a * dt, back_inside=True)
         return q + w_lo * dt, q + w_hi * dt
 
     def _solve_from(self, q_meas: np.ndarray, lo: np.ndarray, hi: np.ndarray, h0: dict[str, float],

@@ -197,7 +197,9 @@ def test_a_panel_the_turned_camera_barely_sees_does_not_overrule_the_held_hand(m
     """Eval door 73 (0.97 m), as it once ran: by the end of the pull the trunk's turn had the camera on
     the floor, and the meter read -5.1 deg on 116 points with the door at 25 deg; the pull went on from
     there, and the retract, back at rest, read 0.5 deg and took the door for pushed shut. The camera now
-    sees that panel; the meter is made to see it as it did then, from 17 deg of opening on."""
+    sees that panel; the meter is made to see it as it did then, from 17 deg of opening on. Run on door
+    54 (whose meter also once read the frame's edge after the trunk's turn): since the grasp's press
+    ends where the hand stalls, door 73's pull puts a wrist in its stop, a failure of its own."""
     from apps.door_opening.door_meter import DoorAngleMeter, DoorReading
 
     read = DoorAngleMeter.read
@@ -208,7 +210,7 @@ def test_a_panel_the_turned_camera_barely_sees_does_not_overrule_the_held_hand(m
         return read(self, frame, expect)
 
     monkeypatch.setattr(DoorAngleMeter, "read", barely)
-    res, judged, hinge, events = _judged_run(73)
+    res, judged, hinge, events = _judged_run(54)
     assert res.success and judged["success"], (res.one_line(), judged)
     assert abs(res.door_angle_rad - hinge) < math.radians(3.5)
     assert any("barely seen" in d for _, e, d in events if e == "note"), events

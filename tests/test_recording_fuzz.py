@@ -391,7 +391,7 @@ def test_the_replay_clock_refuses_a_nan_sleep_and_ignores_a_negative_one(step):
 def _kinds(tmp_path: Path) -> list[tuple[str, str]]:
     fifo = tmp_path / "fifo.mcap"
     os.mkfifo(fifo)
-    out = [(str(tmp_path), "is a directory"), (str(fifo), "is not a regular file (a FIFO)")]
+    out = [(str(tmp_path), "is a directory"), (str(fifo), "is not a regular file (a FIFO (named pipe))")]
     if Path("/dev/zero").exists():
         out.append(("/dev/zero", "is not a regular file (a character device)"))
     if Path("/proc/self/mem").exists():
@@ -415,7 +415,7 @@ def test_a_fifo_is_not_opened_to_wait_for_a_writer(tmp_path):
     os.mkfifo(fifo)
     proc = subprocess.run([sys.executable, "-m", "romeo_sdk.cli.main", "inspect", str(fifo)], capture_output=True,
                           text=True, timeout=HANG_S, cwd=ROOT, env=_env())
-    assert proc.returncode == 2 and "not a regular file (a FIFO)" in proc.stderr
+    assert proc.returncode == 2 and "not a regular file (a FIFO (named pipe))" in proc.stderr
 
 
 # ------------------------------------------------------------------ a reader that leaves early

@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import functools
 import os
-import stat
 import struct
 import zlib
 from collections.abc import Iterator
@@ -31,6 +30,7 @@ from io import BytesIO
 from pathlib import Path
 from typing import Any, BinaryIO
 
+from romeo_sdk.file_kinds import file_kind, pseudo_file_system
 from romeo_sdk.recording.recorder import RecordingError
 
 MAGIC = b"\x89MCAP0\r\n"
@@ -70,19 +70,14 @@ def open_recording(path: Path) -> tuple[BinaryIO, int]:
 
 def _what_it_is(st: os.stat_result) -> str:
     """Why a file is no recording, by what it is ("" for a regular file with contents)."""
-    mode = st.st_mode
-    if stat.S_ISDIR(mode):
+    kind = file_kind(st.st_mode)
+    if kind == "a directory":
         return "is a directory"
-    if not stat.S_ISREG(mode):
-        kind = ("a FIFO" if stat.S_ISFIFO(mode) else "a character device" if stat.S_ISCHR(mode) else
-                "a block device" if stat.S_ISBLK(mode) else "a socket" if stat.S_ISSOCK(mode) else "special")
+    if kind is not None:
         return f"is not a regular file ({kind})"
-    for pseudo in ("/proc", "/sys"):
-        try:
-            if os.stat(pseudo).st_dev == st.st_dev:
-                return f"is not a regular file (a file of {pseudo}, which the kernel makes up as it is read)"
-        except OSError:
-            continue
+    pseudo = pseudo_file_system(st)
+    if pseudo is not None:
+        return f"is not a regular file (a file of {pseudo}, which the kernel makes up as it is read)"
     return "is empty (0 bytes)" if st.st_size == 0 else ""
 
 

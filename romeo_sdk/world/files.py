@@ -15,10 +15,11 @@ checked here, where a bad file can still be refused with a message.
 from __future__ import annotations
 
 import os
-import stat
 from pathlib import Path
 
 import numpy as np
+
+from romeo_sdk.file_kinds import file_kind
 
 #: bytes: a DoorSpec is a few hundred; anything near this is not one
 MAX_SPEC_BYTES = 1 << 20
@@ -34,16 +35,6 @@ class FileRefusedError(Exception):
     """Why a file was not read, as a phrase that follows its path ("is a directory"); the caller words the error."""
 
 
-def _kind(mode: int) -> str | None:
-    """What a non-regular file is, in words (``None`` for a regular file)."""
-    for test, words in ((stat.S_ISDIR, "a directory"), (stat.S_ISFIFO, "a FIFO (named pipe)"),
-                        (stat.S_ISCHR, "a character device"), (stat.S_ISBLK, "a block device"),
-                        (stat.S_ISSOCK, "a socket")):
-        if test(mode):
-            return words
-    return None if stat.S_ISREG(mode) else "not a regular file"
-
-
 def read_small_file(path: str | Path, limit: int) -> bytes:
     """The bytes of the regular file ``path``, at most ``limit`` of them; ``FileRefusedError`` otherwise.
 
@@ -56,7 +47,7 @@ def read_small_file(path: str | Path, limit: int) -> bytes:
         raise FileRefusedError("not found") from None
     except OSError as e:
         raise FileRefusedError(f"cannot be read ({e.strerror})") from None
-    kind = _kind(st.st_mode)
+    kind = file_kind(st.st_mode)
     if kind is not None:
         raise FileRefusedError(f"is {kind}, not a file")
     if st.st_size > limit:
@@ -66,7 +57,7 @@ def read_small_file(path: str | Path, limit: int) -> bytes:
     except OSError as e:
         raise FileRefusedError(f"cannot be read ({e.strerror})") from None
     with os.fdopen(fd, "rb") as f:
-        kind = _kind(os.fstat(f.fileno()).st_mode)
+        kind = file_kind(os.fstat(f.fileno()).st_mode)
         if kind is not None:
             raise FileRefusedError(f"is {kind}, not a file")
         try:

@@ -117,14 +117,15 @@ def velocity_window(
     must come back within ``horizon`` (the QP's bounds); otherwise it may stay.
     """
     d_up, d_dn = upper - q, q - lower
+    room_up, room_dn = np.maximum(d_up, 0.0), np.maximum(d_dn, 0.0)
     if not back_inside:
-        d_up, d_dn = np.maximum(d_up, 0.0), np.maximum(d_dn, 0.0)
-    v_up, v_dn = d_up / horizon, -(d_dn / horizon)
+        d_up, d_dn = room_up, room_dn
+    s_up, s_dn = d_up / horizon, d_dn / horizon  # the speeds that reach each bound within the horizon
     if accel is None:
-        return v_dn, v_up
+        return -s_dn, s_up
     reaction = BRAKING_REACTION_TICKS * dt
-    v_up = np.minimum(v_up, braking_speed(np.maximum(upper - q, 0.0), accel, reaction))
-    v_dn = np.minimum(-np.minimum(-v_dn, braking_speed(np.maximum(q - lower, 0.0), accel, reaction)), v_up)
+    v_up = np.minimum(s_up, braking_speed(room_up, accel, reaction))
+    v_dn = np.minimum(-np.minimum(s_dn, braking_speed(room_dn, accel, reaction)), v_up)
     if held is None:
         return v_dn, v_up
     lo = np.where(accel > 0.0, np.maximum(v_dn, np.minimum(held - step, v_up)), v_dn)

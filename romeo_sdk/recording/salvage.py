@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import functools
 import os
+import stat
 import struct
 import zlib
 from collections.abc import Iterator
@@ -70,9 +71,9 @@ def open_recording(path: Path) -> tuple[BinaryIO, int]:
 
 def _what_it_is(st: os.stat_result) -> str:
     """Why a file is no recording, by what it is ("" for a regular file with contents)."""
-    kind = file_kind(st.st_mode)
-    if kind == "a directory":
+    if stat.S_ISDIR(st.st_mode):
         return "is a directory"
+    kind = file_kind(st.st_mode)
     if kind is not None:
         return f"is not a regular file ({kind})"
     pseudo = pseudo_file_system(st)
